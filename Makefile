@@ -12,9 +12,19 @@ CFLAGS_COMMON := -std=c99 -O2 -g -Wall -Wextra -Werror -Wshadow -Wdouble-promoti
 all: host
 
 # Debian packages (apt-get, only the missing ones) and the pinned Python venv.
-deps: $(BUILD)/.deps-ok
-$(BUILD)/.deps-ok: mk/install-deps.sh
-	@mkdir -p $(BUILD) && ./mk/install-deps.sh && touch $@
+# What the build learns from installed packages (ODE's flags) is written by the same rule that installs them, into
+# $(DEPS_MK), which this file includes: make remakes an included makefile first and then reads everything again, so
+# no flag is asked of the machine before mk/install-deps.sh has run (issue 9: a fresh machine linked without ODE).
+DEPS_MK := $(BUILD)/deps.mk
+deps: $(DEPS_MK)
+$(DEPS_MK): mk/install-deps.sh
+	@mkdir -p $(BUILD) && ./mk/install-deps.sh
+	@set -e; cflags=$$(pkg-config --cflags ode); libs=$$(pkg-config --libs ode); \
+	  printf '# written by make deps after mk/install-deps.sh\nODE_CFLAGS := %s\nODE_LIBS := %s -lm\n' \
+	    "$$cflags" "$$libs" > $@.tmp && mv $@.tmp $@
+ifeq ($(filter clean,$(MAKECMDGOALS)),)
+include $(DEPS_MK)
+endif
 
 venv: $(VENV)/.ok
 $(VENV)/.ok: requirements.txt

@@ -1,8 +1,7 @@
 # mk/sil.mk: the SIL harness (build/bin/ricochet-sil: ODE plant + SIL HAL + lockstep runner, linked with the same
 # firmware library as the unit tests), the plant's fidelity tests, the end-to-end tests and the real-time bench.
 
-ODE_CFLAGS := $(shell pkg-config --cflags ode)
-ODE_LIBS   := $(shell pkg-config --libs ode) -lm
+# ODE_CFLAGS and ODE_LIBS come from $(BUILD)/deps.mk, written once the packages are installed (Makefile: deps).
 # host code: POSIX for clock_gettime/nanosleep (only --realtime uses the clock) and M_PI
 # (-Wno-double-promotion: host simulation code computes in double; the warning guards the float firmware)
 SIL_CFLAGS := $(CFLAGS_COMMON) -Wno-double-promotion -D_DEFAULT_SOURCE -Isil $(ODE_CFLAGS)
