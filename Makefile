@@ -15,10 +15,11 @@ all: host
 # What the build learns from installed packages (ODE's flags) is written by the same rule that installs them, into
 # $(DEPS_MK), which this file includes: make remakes an included makefile first and then reads everything again, so
 # no flag is asked of the machine before mk/install-deps.sh has run (issue 9: a fresh machine linked without ODE).
-DEPS_MK := $(BUILD)/deps.mk
+DEPS_MK      := $(BUILD)/deps.mk
+INSTALL_DEPS ?= ./mk/install-deps.sh
 deps: $(DEPS_MK)
 $(DEPS_MK): mk/install-deps.sh
-	@mkdir -p $(BUILD) && ./mk/install-deps.sh
+	@mkdir -p $(BUILD) && $(INSTALL_DEPS)
 	@set -e; cflags=$$(pkg-config --cflags ode); libs=$$(pkg-config --libs ode); \
 	  printf '# written by make deps after mk/install-deps.sh\nODE_CFLAGS := %s\nODE_LIBS := %s -lm\n' \
 	    "$$cflags" "$$libs" > $@.tmp && mv $@.tmp $@

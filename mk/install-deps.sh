@@ -4,7 +4,7 @@ set -euo pipefail
 pkgs=(gcc make pkg-config libode-dev libcmocka-dev valgrind clang libclang-rt-14-dev
       gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
       can-utils qemu-system-x86 busybox-static kmod iproute2 xz-utils
-      libjansson-dev)
+      libjansson-dev python3 python3-venv)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
