@@ -70,6 +70,22 @@ def test_every_course_in_the_range_gets_a_plan_that_flies(d, h):
     check_plan(planned(d, h))
 
 
+# Issue 9: the verdict must not hinge on rounding. The four corners of the range, each moved by +-1e-9 m in d and
+# h, and the hardest band of the range (long and high: d in [7.9, 8], h in [0.4, 0.5]) on its corners and inside.
+EPS = 1e-9
+CORNERS = [(d + sd * EPS, h + sh * EPS) for d in (2.5, 8.0) for h in (-0.5, 0.5)
+           for sd, sh in ((0, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))]
+BAND = [(7.9, 0.4), (7.9, 0.5), (8.0, 0.4), (7.95, 0.45), (7.97, 0.41), (7.92, 0.48), (8.0, 0.44), (7.99, 0.5)]
+
+
+@pytest.mark.parametrize("d,h", CORNERS + BAND, ids=[f"{d!r}-{h!r}" for d, h in CORNERS + BAND])
+def test_the_corners_and_the_long_high_band_get_robust_plans(d, h):
+    p = planned(d, h)
+    assert p.robust, f"d = {d!r}, h = {h!r}: no plan kept the in-flight correction margins"
+    assert p.peak_torque_takeoff <= 0.9 * R.tau_max + 1e-3 and p.peak_torque_flight <= 0.9 * R.tau_max + 1e-3
+    check_plan(p)
+
+
 def test_plan_figures_are_consistent():
     p = planned(4, 0.0)
     m = leapsim.Model(R)

@@ -49,6 +49,8 @@ class Margins:
     corr_theta2f: float = 0.3   # largest first-order in-flight correction of theta2f for those errors (rad)
     corr_tf: float = 0.05       # and of tf (s)
     corr_step_miss: float = 0.01  # one Newton step of the correction for those errors lands within this (m)
+    pump_error: float = 0.15    # the pump may stop this far from its target energy (J): the plan must still be
+    #                             caught with the in-flight correction (checked in the reduced model)
     catch_bend: float = 0.35    # |theta2f| >= this (rad): a catch at full stretch (theta2f = 0) is a fold of the
     #                             catch equations, where a small release error leaves no catch at all
 
@@ -154,6 +156,11 @@ class _Problem:
         self.tau_scale = robot.tau_max
         self._cache_key, self._cache_val = None, None
         self.robust = True
+        # the optimiser keeps every row but the peak-torque epigraph this far inside its limit; the verdict
+        # (accept) judges the nominal rows, so an optimum that SLSQP leaves a hair outside its own constraints
+        # still passes, and a 1e-9 m change of the course (or another CPU's last bit) cannot flip it
+        self.backoff = 0.0
+        self.ntau = 2 * (len(self.ic) + n_flight_check + 1)
 
     # -- the shape and its take-off swing --
     def shape(self, A, th10, c):
@@ -211,6 +218,7 @@ class _Problem:
             (0.3 - D[:, i]) / 0.3,
             corr - 1.0,
         ], axis=1)
+        ineq[:, self.ntau:] += self.backoff
         eq = np.stack([rx, ry], axis=1)
         # a shape whose constrained swing breaks down (D -> 0, overflow) reads as a large violation, not NaN
         bad = ~(np.all(np.isfinite(ineq), axis=1) & np.all(np.isfinite(eq), axis=1))
@@ -247,7 +255,10 @@ class _Problem:
                           (ddphi[:, -1] * v * v + dphi[:, -1] * th1dd) / v], axis=1) * mg.tick_dtheta1
         rates = np.stack([z, z, 0.01 * r3, 0.01 * r4], axis=1)
         shoulder = np.stack([z, 0.01 + z, z, 0.2 + z], axis=1)
-        Jinv = np.linalg.inv(Jy)
+        # J^-1 by its adjugate: a singular J (a fold of the catch equations) gives inf rows, read as violations
+        det = Jy[:, 0, 0] * Jy[:, 1, 1] - Jy[:, 0, 1] * Jy[:, 1, 0]
+        adj = np.stack([np.stack([Jy[:, 1, 1], -Jy[:, 0, 1]], -1), np.stack([-Jy[:, 1, 0], Jy[:, 0, 0]], -1)], 1)
+        Jinv = adj / det[:, None, None]
         out, rel1, y1 = [], [], []
         for p in (along, rates, -rates, shoulder, -shoulder):
             dy = -np.einsum("bij,bjk,bk->bi", Jinv, Jr, p)
@@ -277,7 +288,7 @@ class _Problem:
 
     def _jac(self, x):
         """Constraint values and forward-difference Jacobians, all nx + 1 points in one batched evaluation."""
-        key = (x.tobytes(), self.robust)
+        key = (x.tobytes(), self.robust, self.backoff)
         if key == self._cache_key:
             return self._cache_val
         hs = 1e-7 * np.maximum(1.0, np.abs(x))
@@ -294,9 +305,30 @@ class _Problem:
         return np.array(lo), np.array(hi)
 
     def violation(self, x):
-        """(largest catch residual, largest inequality row): feasible when both are ~0 or below."""
-        eq, ineq = self.constraints(x)
+        """(largest catch residual, largest inequality row) of the nominal rows (no back-off): feasible when both
+        are ~0 or below."""
+        backoff, self.backoff = self.backoff, 0.0
+        try:
+            eq, ineq = self.constraints(x)
+        finally:
+            self.backoff = backoff
         return float(np.max(np.abs(eq))), float(np.max(ineq))
+
+    def accept(self, x, tol=1e-4):
+        """The verdict on an optimiser's point: the catch polished by Newton on (theta2f, tf) (as _finish does),
+        the epigraph variable set to the polished peak torque, then every nominal row within tol. Returns the
+        polished x, or None."""
+        A, th10, c, th2f, tf, _ = self.unpack(x)
+        sol = leapsim.solve_flight(self.m, self.release(A, th10, c), self.d, self.h, th2f, tf)
+        if sol is None:
+            return None
+        xp = np.array(x, float)
+        xp[2 + self.nc], xp[3 + self.nc] = sol[0], sol[1]
+        xp[-1] = 0.0
+        _, ineq = self.constraints(xp)
+        xp[-1] = float(np.max(ineq[:self.ntau]))    # with z = 0 the epigraph rows read |tau| / tau_max
+        ev, iv = self.violation(xp)
+        return xp if ev <= 1e-9 and iv <= tol and xp[-1] <= self.mg.torque + tol else None
 
     def solve(self, x0, maxeval=400):
         lo, hi = self.bounds()
@@ -431,14 +463,14 @@ def _score(prob, x):
     """Quick rank of a start point: the peak torque, plus heavy weight on any limit violation."""
     eq, ineq = prob.constraints(np.concatenate([x[:-1], [0.0]]))
     # with z = 0 the torque rows read |tau| / tau_max; the other rows are violations when > 0
-    ntau = 2 * (len(prob.ic) + prob.nfc + 1)
-    peak = float(np.max(ineq[:ntau]))
-    other = float(np.max(np.maximum(ineq[ntau:], 0.0)))
+    peak = float(np.max(ineq[:prob.ntau]))
+    other = float(np.max(np.maximum(ineq[prob.ntau:], 0.0)))
     return peak + 10.0 * other, peak
 
 
 def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
-                 n_starts=3, n_solutions=1, max_starts=10, enough_starts=4, give_up_starts=10, verify=True):
+                 n_starts=3, n_solutions=1, max_starts=10, enough_starts=4, give_up_starts=10, stage2_rounds=4,
+                 stage2_backoff=0.02, verify=True):
     """Plan one leap from bar A to bar B = (d, h): returns a TakeoffPlan or raises InfeasibleCourse."""
     t_start = time.perf_counter()
     robot = robot or load()
@@ -506,10 +538,22 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         if ev > 1e-6 or iv > 1e-4:
             continue
         stage1.append((prob.objective(x1), name, x1))
-        prob.robust = True
-        x = prob.solve(x1, maxeval=200)
-        ev, iv = prob.violation(x)
-        if ev <= 1e-6 and iv <= 1e-4:
+        # stage 2 aims inside the rows by stage2_backoff and is judged on the nominal rows (prob.accept); SLSQP
+        # can stall a hair short of its own constraints (its quasi-Newton model worn out by the max-type rows),
+        # so a round that ends outside is restarted from where it stopped while it keeps halving the violation
+        # (issue 9: without both, d = 8, h = 0.5 flipped with 1e-9 m of input)
+        prob.robust, prob.backoff = True, stage2_backoff
+        x, prev, xa = x1, math.inf, None
+        for _ in range(stage2_rounds):
+            x = prob.solve(x, maxeval=200)
+            xa = prob.accept(x)
+            viol = max(prob.violation(x))
+            if xa is not None or viol > 0.5 * prev:
+                break
+            prev = viol
+        prob.backoff = 0.0
+        if xa is not None and _corrects(prob, xa, name, n_takeoff, n_flight):
+            x = xa
             found += 1
             f = prob.objective(x)
             if best is None or f < best[0]:
@@ -538,6 +582,19 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
                                    f"{sim.get('reason') or 'outside the limits'}")
     plan.plan_time_s = time.perf_counter() - t_start
     return plan
+
+
+def _corrects(prob, x, strategy, n_takeoff, n_flight):
+    """The margins' first-order check, confirmed the way the firmware flies: from the plan's own tables, a pump
+    Margins.pump_error off its target either way and the release at the first 1 kHz tick past theta10, the
+    in-flight re-plan still catches within the limits in the reduced model. (The first-order rows can pass near a
+    fold of the catch equations where a slightly weaker throw has no catch at all.)"""
+    f = _finish(prob, x, strategy, n_takeoff, n_flight).fields()
+    for de in (-prob.mg.pump_error, prob.mg.pump_error):
+        sim = leapsim.simulate(prob.robot, dict(f, e_pump=f["e_pump"] + de), release="tick", correct=True)
+        if not (sim["caught"] and sim["within_limits"]):
+            return False
+    return True
 
 
 def _finish(prob, x, strategy, n_takeoff, n_flight):
