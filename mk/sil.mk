@@ -13,7 +13,7 @@ SIL_BUS_SRC := $(sort $(wildcard sil/bus*.c sil/socketcand*.c sil/socketcan*.c))
 ifneq ($(wildcard sil/bus.c),)
 SIL_CFLAGS += -DSIL_HAVE_BUS=1
 endif
-SIL_CORE_SRC := sil/plant.c sil/course.c sil/leaps.c sil/sil_hal.c sil/sil_log.c
+SIL_CORE_SRC := sil/plant.c sil/plant_file.c sil/course.c sil/leaps.c sil/sil_hal.c sil/sil_log.c
 SIL_OBJ := $(SIL_CORE_SRC:%.c=$(BUILD)/sil/%.o) $(SIL_BUS_SRC:%.c=$(BUILD)/sil/%.o)
 
 $(BUILD)/sil/%.o: %.c $(GEN)/robot_params.h

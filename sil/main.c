@@ -14,6 +14,7 @@
 #include "course.h"
 #include "leaps.h"
 #include "plant.h"
+#include "plant_file.h"
 #include "sil_hal.h"
 #include "sil_log.h"
 
@@ -23,11 +24,12 @@
 enum { EXIT_OK = 0, EXIT_MISS = 1, EXIT_USAGE = 2, EXIT_REJECTED = 3 };
 
 typedef struct {
-    const char *course, *bus, *log, *summary, *plan[MAX_PLANS];
+    const char *course, *bus, *log, *summary, *plan[MAX_PLANS], *plant;
     int n_plans, log_every, substeps, until_phase;
     double duration, catch_tol, period, realtime, settle, dwell, latency_s, theta1_0, theta2_0;
     sil_sensor_opts_t sens;
-    bool quiet;
+    sil_robot_t rob;      /* the simulated robot: robot.json, or the --plant file over it */
+    bool quiet, latency_set;
 } opts_t;
 
 static const char *result_name(rc_result_t r)
@@ -45,7 +47,7 @@ static void usage(FILE *f)
     fputs("usage: ricochet-sil [--course FILE] [--plan FILE]... [--bus SPEC] [--log FILE] [--log-every N]\n"
           "       [--summary FILE] [--duration S] [--until-phase NAME] [--catch-tol M] [--noise ANG[:RATE]]\n"
           "       [--latency S] [--seed N] [--realtime FACTOR] [--substeps N] [--settle S] [--dwell S]\n"
-          "       [--start THETA1[:THETA2]] [--quiet]\n"
+          "       [--start THETA1[:THETA2]] [--plant FILE] [--quiet]\n"
           "Runs the firmware on the ODE plant from hanging at rest on the course's first bar (docs/sil.md).\n", f);
 }
 
@@ -64,9 +66,11 @@ static bool parse(int argc, char **argv, opts_t *o)
         { "until-phase", 1, 0, 'u' }, { "catch-tol", 1, 0, 't' }, { "noise", 1, 0, 'n' },
         { "latency", 1, 0, 'a' }, { "seed", 1, 0, 'S' }, { "realtime", 1, 0, 'r' }, { "substeps", 1, 0, 'k' },
         { "settle", 1, 0, 'e' }, { "dwell", 1, 0, 'w' }, { "start", 1, 0, 'x' }, { "quiet", 0, 0, 'q' },
+        { "plant", 1, 0, 'P' },
         { "help", 0, 0, 'h' }, { 0, 0, 0, 0 }
     };
     memset(o, 0, sizeof *o);
+    sil_plant_defaults(&o->rob, &o->sens);
     o->log_every = 1;
     o->substeps = 1;
     o->until_phase = -1;
@@ -98,7 +102,8 @@ static bool parse(int argc, char **argv, opts_t *o)
             o->sens.noise_angle = strtod(optarg, &end);
             o->sens.noise_rate = *end == ':' ? strtod(end + 1, NULL) : 10.0 * o->sens.noise_angle;
             break;
-        case 'a': o->latency_s = strtod(optarg, NULL); break;
+        case 'a': o->latency_s = strtod(optarg, NULL); o->latency_set = true; break;
+        case 'P': o->plant = optarg; break;
         case 'S': o->sens.seed = strtoull(optarg, NULL, 0); break;
         case 'r': o->realtime = strtod(optarg, NULL); break;
         case 'k': o->substeps = atoi(optarg); break;
@@ -120,9 +125,15 @@ static bool parse(int argc, char **argv, opts_t *o)
         fprintf(stderr, "ricochet-sil: an option value is out of range\n");
         return false;
     }
-    o->sens.latency = (int)lround(o->latency_s / o->period);
-    if (o->sens.latency > SIL_LATENCY_MAX) {
-        fprintf(stderr, "ricochet-sil: --latency at most %g s\n", SIL_LATENCY_MAX * o->period);
+    /* the plant file over robot.json; --latency overrides its latency_s; --noise comes on top of its sensor terms */
+    char err[300];
+    if (o->plant && !sil_plant_file_load(o->plant, &o->rob, &o->sens, err, sizeof err)) {
+        fprintf(stderr, "ricochet-sil: plant file rejected: %s\n", err);
+        return false;
+    }
+    if (o->latency_set) o->sens.latency_s = o->latency_s;
+    if (o->sens.latency_s > SIL_LATENCY_MAX * o->period + 1e-12) {
+        fprintf(stderr, "ricochet-sil: latency at most %g s\n", SIL_LATENCY_MAX * o->period);
         return false;
     }
     return true;
@@ -159,6 +170,25 @@ static double rest_energy(const sil_plant_t *p, int g, int bar)
 }
 
 static json_t *num_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
+
+/* The simulated robot in robot.json's terms and the plant file's keys (the truth beside what the firmware
+ * believes or identifies). */
+static json_t *plant_json(const sil_robot_t *r, const sil_sensor_opts_t *s)
+{
+    json_t *o = json_object();
+    const struct { const char *k; double v; } kv[] = {
+        { "m1", r->m[0] }, { "l1", r->l[0] }, { "lc1", r->lc[0] }, { "I1", r->I[0] },
+        { "m2", r->m[1] }, { "l2", r->l[1] }, { "lc2", r->l[1] - r->lc[1] }, { "I2", r->I[1] },
+        { "g", r->g }, { "tau_max", r->tau_max }, { "rate_max", r->rate_max }, { "theta2_max", r->q_max },
+        { "shoulder_viscous", r->shoulder_viscous }, { "shoulder_coulomb", r->shoulder_coulomb },
+        { "bar_viscous", r->bar_viscous }, { "motor_lag_s", r->motor_lag_s }, { "torque_ripple", r->torque_ripple },
+        { "grip_close_s", r->grip_close_s }, { "latency_s", s->latency_s },
+        { "encoder_counts_per_rev", s->encoder_counts }, { "imu_noise_rad", s->imu_noise },
+        { "imu_rate_noise_rad_s", s->imu_rate_noise }, { "imu_bias_rad", s->imu_bias }, { "can_loss", s->can_loss },
+    };
+    for (size_t i = 0; i < sizeof kv / sizeof kv[0]; i++) json_object_set_new(o, kv[i].k, json_real(kv[i].v));
+    return o;
+}
 
 static json_t *leap_json(const sil_leap_t *lp)
 {
@@ -224,7 +254,9 @@ static void write_summary(const summary_in_t *s)
     json_object_set_new(o, "seed", json_integer((json_int_t)s->o->sens.seed));
     json_object_set_new(o, "noise_angle", json_real(s->o->sens.noise_angle));
     json_object_set_new(o, "noise_rate", json_real(s->o->sens.noise_rate));
-    json_object_set_new(o, "latency_ticks", json_integer(s->o->sens.latency));
+    json_object_set_new(o, "latency_s", json_real(s->o->sens.latency_s));
+    json_object_set_new(o, "plant_file", s->o->plant ? json_string(s->o->plant) : json_null());
+    json_object_set_new(o, "plant", plant_json(&s->o->rob, &s->o->sens));
     json_object_set_new(o, "rejected", s->rejected ? json_string(s->rejected) : json_null());
     json_object_set_new(o, "leaps", leaps);
     json_object_set_new(o, "leaps_attempted", json_integer(attempted));
@@ -302,10 +334,8 @@ int main(int argc, char **argv)
         }
     }
 
-    sil_robot_t rob;
-    sil_robot_from_params(&rob);
     static sil_plant_t plant;
-    if (!sil_plant_init(&plant, &rob, course.bar, course.n_bars, o.period / o.substeps, o.catch_tol)) {
+    if (!sil_plant_init(&plant, &o.rob, course.bar, course.n_bars, o.period / o.substeps, o.catch_tol)) {
         fprintf(stderr, "ricochet-sil: plant setup failed\n");
         return EXIT_USAGE;
     }
@@ -421,7 +451,7 @@ int main(int argc, char **argv)
         sil_log_row_t row = { .t = m.t, .phase = tk.phase, .fault = tk.fault, .leap = leaps.n - 1,
                               .holding = holding, .bar = holding >= 0 ? plant.hold_bar[holding] : -1,
                               .model_grip = model_grip, .m = &m, .tau_cmd = out.tau, .tau = plant.tau_applied,
-                              .grip_closed = { plant.grip_cmd[0], plant.grip_cmd[1] },
+                              .grip_closed = { sil_plant_jaws_closed(&plant, 0), sil_plant_jaws_closed(&plant, 1) },
                               .on_bar = { plant.hold_bar[0] >= 0, plant.hold_bar[1] >= 0 }, .energy_rest = e_rest };
         sil_log_write(&lg, &row);
 

@@ -20,6 +20,10 @@ void sil_robot_from_params(sil_robot_t *r)
     r->m[1] = RC_ROBOT_M2; r->l[1] = RC_ROBOT_L2; r->lc[1] = RC_ROBOT_L2 - RC_ROBOT_LC2; r->I[1] = RC_ROBOT_I2;
     r->g = RC_ROBOT_G; r->tau_max = RC_ROBOT_TAU_MAX; r->rate_max = RC_ROBOT_RATE_MAX;
     r->q_max = RC_ROBOT_THETA2_MAX;
+    /* what a builder measured on the bench is part of the nominal robot too; friction and ripple are not known */
+    r->motor_lag_s = RC_ROBOT_MOTOR_LAG_S;
+    r->grip_close_s = RC_ROBOT_GRIP_CLOSE_S;
+    r->shoulder_viscous = r->shoulder_coulomb = r->bar_viscous = r->torque_ripple = 0.0;
 }
 
 static sil_vec2_t u_dir(double phi) { sil_vec2_t v = { sin(phi), -cos(phi) }; return v; }
@@ -109,6 +113,16 @@ static double limit_torque(const sil_plant_t *p, double tau)
  * stays that of a full step. */
 static void raw_step(sil_plant_t *p, double dt, double tau)
 {
+    const sil_robot_t *r = &p->rob;
+    /* viscous terms from the velocities at the step's start (explicit: their time constants, I / c >= 1 s for
+     * any plausible c, are far above the step); each only when present, so an ideal plant steps as before */
+    if (r->shoulder_viscous > 0.0) tau -= r->shoulder_viscous * shoulder_rate(p);
+    if (r->bar_viscous > 0.0) {
+        double v[2][6];
+        vel_now(p, v);
+        for (int i = 0; i < 2; i++)
+            if (p->hold_bar[i] >= 0) dBodyAddTorque(p->body[i], 0, 0, -r->bar_viscous * v[i][5]);
+    }
     p->meas_valid = false;
     dJointAddHingeTorque(p->shoulder, tau);
     if (dt != p->h) dWorldSetERP(p->world, p->erp * dt / p->h);
@@ -224,6 +238,13 @@ bool sil_plant_init(sil_plant_t *p, const sil_robot_t *r, const sil_vec2_t *bars
     dJointSetHingeParam(p->shoulder, dParamLoStop, -r->q_max);
     dJointSetHingeParam(p->shoulder, dParamHiStop, r->q_max);
     dJointSetHingeParam(p->shoulder, dParamBounce, 0.0);
+    if (r->shoulder_coulomb > 0.0) {
+        /* Coulomb friction as a velocity-0 motor with bounded torque: ODE solves it with the other constraints,
+         * so it sticks at rest and slides at |tau| > shoulder_coulomb without the chatter of a sign() torque */
+        dJointSetHingeParam(p->shoulder, dParamVel, 0.0);
+        dJointSetHingeParam(p->shoulder, dParamFMax, r->shoulder_coulomb);
+    }
+    p->jaws_at[0] = p->jaws_at[1] = INFINITY;
     return true;
 }
 
@@ -294,6 +315,7 @@ static void place_bodies(sil_plant_t *p, double xa, double ya, double phi_a, dou
         dBodySetAngularVel(p->body[i], 0, 0, w[i]);
     }
     p->phi_unwrap = phi_a;
+    p->jaws_at[0] = p->jaws_at[1] = INFINITY;
     p->have_prev = false;
     p->meas_valid = false;
     memset(&p->ev, 0, sizeof p->ev);
@@ -328,6 +350,7 @@ void sil_plant_hang(sil_plant_t *p, int grip, int bar, double theta1, double the
     place_bodies(p, pa.x, pa.y, phi_a, q, va.x, va.y, dphi_a, dq);
     make_grip(p, grip, bar, p->bar[bar]);
     p->grip_cmd[grip] = true;
+    p->jaws_at[grip] = -INFINITY;
     leapfrog_restart(p);
 }
 
@@ -335,9 +358,16 @@ bool sil_plant_holding(const sil_plant_t *p) { return p->hold_bar[0] >= 0 || p->
 
 void sil_plant_set_torque(sil_plant_t *p, double tau) { p->tau_cmd = tau; }
 
+bool sil_plant_jaws_closed(const sil_plant_t *p, int grip)
+{
+    return p->grip_cmd[grip] && p->t >= p->jaws_at[grip];
+}
+
 void sil_plant_set_grip(sil_plant_t *p, int grip, bool close)
 {
     p->released[grip] = false;
+    if (close && !p->grip_cmd[grip]) p->jaws_at[grip] = p->t + p->rob.grip_close_s;
+    if (!close) p->jaws_at[grip] = INFINITY;   /* the jaws open at once */
     p->grip_cmd[grip] = close;
     if (!close && p->hold_bar[grip] >= 0) {
         /* release now: the hanging dynamics' half-step velocity offset is wrong for flight, so restart it */
@@ -370,10 +400,32 @@ void sil_plant_step(sil_plant_t *p)
     bool cand[2];
     bool any = false;
     memset(&p->ev, 0, sizeof p->ev);
+    const sil_robot_t *r = &p->rob;
     p->tau_prev = p->tau_applied;
-    p->tau_applied = limit_torque(p, p->tau_cmd);
+    /* command -> motor lag -> ripple -> the drive's torque and speed limits */
+    double tau = p->tau_cmd;
+    if (r->motor_lag_s > 0.0) {
+        if (!isfinite(tau)) tau = 0.0;
+        p->tau_lagged += -expm1(-p->h / r->motor_lag_s) * (tau - p->tau_lagged);
+        tau = p->tau_lagged;
+    }
+    if (r->torque_ripple > 0.0) tau *= 1.0 + r->torque_ripple * sin(SIL_RIPPLE_PER_RAD * dJointGetHingeAngle(p->shoulder));
+    p->tau_applied = limit_torque(p, tau);
+    /* catch candidates: ideal jaws (grip_close_s = 0) hold any bar the closed gripper's tip path passes within
+     * catch_tol; real jaws take hold only at the instant they finish closing, so the bar must be within
+     * catch_tol then (closs = that instant as a fraction of the step) */
+    const bool real_jaws = r->grip_close_s > 0.0;
+    double closs[2] = { 0.0, 0.0 };
     for (int i = 0; i < 2; i++) {
         cand[i] = p->grip_cmd[i] && p->hold_bar[i] < 0;
+        if (cand[i] && real_jaws) {
+            cand[i] = p->t + p->h > p->jaws_at[i] && isfinite(p->jaws_at[i]);
+            if (cand[i]) {
+                closs[i] = (p->jaws_at[i] - p->t) / p->h;
+                if (closs[i] < 0.0) closs[i] = 0.0;
+                p->jaws_at[i] = -INFINITY;   /* closed from now on, whether or not a bar is in them */
+            }
+        }
         if (cand[i]) { tip0[i] = tip_pos(p, i); any = true; }
     }
     if (any) save_state(p, &pre);
@@ -389,9 +441,17 @@ void sil_plant_step(sil_plant_t *p)
         if (!cand[i]) continue;
         sil_vec2_t tip1 = tip_pos(p, i);
         for (int j = 0; j < p->n_bars; j++) {
-            double s, dist = closest(tip0[i], tip1, p->bar[j], &s);
-            /* s == 1: the tip is still closing on the bar; the closest approach comes in a later step */
-            if (dist <= p->catch_tol && s < 1.0 && s < cs) { cs = s; cg = i; cb = j; }
+            double s, dist;
+            if (real_jaws) {
+                s = closs[i];
+                sil_vec2_t at = add(tip0[i], scl(sub(tip1, tip0[i]), s)), e = sub(at, p->bar[j]);
+                dist = sqrt(e.x * e.x + e.y * e.y);
+            } else {
+                dist = closest(tip0[i], tip1, p->bar[j], &s);
+                /* s == 1: the tip is still closing on the bar; the closest approach comes in a later step */
+                if (s >= 1.0) continue;
+            }
+            if (dist <= p->catch_tol && s < cs) { cs = s; cg = i; cb = j; }
         }
     }
     if (cg < 0) {

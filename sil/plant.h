@@ -13,11 +13,24 @@
 
 #define SIL_BARS_MAX 64
 
+/* What the robot truly is (a plant file, sil/plant_file.h; by default firmware/config/robot.json). The joint,
+ * motor and gripper terms are ideal at 0. */
 typedef struct {
     double m[2], l[2], I[2];
     double lc[2];        /* CoM of each link measured from its own gripper */
     double g, tau_max, rate_max, q_max;
+    double shoulder_viscous;   /* N m s/rad, between the links */
+    double shoulder_coulomb;   /* N m, as ODE's friction motor on the shoulder hinge (no chatter at rest) */
+    double bar_viscous;        /* N m s/rad, a holding gripper on its bar */
+    double motor_lag_s;        /* first-order lag of the applied torque behind the command, s */
+    double torque_ripple;      /* applied = (1 + r sin(SIL_RIPPLE_PER_RAD q)) x lagged command, fraction */
+    double grip_close_s;       /* the jaws close this long after the close command, s */
 } sil_robot_t;
+
+/* Torque ripple periods per radian of shoulder angle: a 21 pole-pair motor behind a 6:1 gear, ripple at its
+ * 6th electrical harmonic would be 756; the plant uses the electrical frequency itself (126), slow enough for
+ * a 1 kHz step to resolve at the swing's rates. */
+#define SIL_RIPPLE_PER_RAD 126.0
 
 typedef struct { double x, y; } sil_vec2_t;
 
@@ -67,6 +80,8 @@ typedef struct {
     sil_meas_t meas;         /* cache of sil_plant_measure for the current state */
     bool meas_valid;
     bool released[2];        /* a release happened in the last sil_plant_set_grip */
+    double tau_lagged;       /* the motor's torque after its lag (= tau_cmd when motor_lag_s = 0) */
+    double jaws_at[2];       /* time the jaws finish closing after the last close command (-inf: closed) */
 } sil_plant_t;
 
 void sil_robot_from_params(sil_robot_t *r);   /* build/gen/robot_params.h */
@@ -91,5 +106,6 @@ void sil_plant_set_torque(sil_plant_t *p, double tau);
 void sil_plant_step(sil_plant_t *p);
 void sil_plant_measure(sil_plant_t *p, sil_meas_t *m);
 bool sil_plant_holding(const sil_plant_t *p);   /* any gripper on a bar */
+bool sil_plant_jaws_closed(const sil_plant_t *p, int grip);   /* commanded closed and done closing */
 
 #endif

@@ -15,26 +15,32 @@ static struct {
     sil_sensor_opts_t o;
     double period;
     uint64_t tick;
-    uint64_t rng;
-    sample_t ring[SIL_LATENCY_MAX + 1];
+    uint64_t rng, rng_can;   /* separate streams: CAN loss never shifts the sensor noise */
+    sample_t ring[SIL_LATENCY_MAX + 2];
     uint64_t n_samples;
+    int lat_ticks;           /* whole periods of the sample age */
+    double lat_frac;         /* and the fraction of one more */
+    double enc_step, q_enc_prev;
+    bool have_enc_prev;
 } hal;
 
-static double uniform01(void)
+static double uniform01(uint64_t *st)
 {
     /* xorshift64*: top 53 bits -> (0, 1) */
-    hal.rng ^= hal.rng >> 12;
-    hal.rng ^= hal.rng << 25;
-    hal.rng ^= hal.rng >> 27;
-    uint64_t r = hal.rng * 2685821657736338717ull;
+    *st ^= *st >> 12;
+    *st ^= *st << 25;
+    *st ^= *st >> 27;
+    uint64_t r = *st * 2685821657736338717ull;
     return ((double)(r >> 11) + 0.5) / 9007199254740992.0;
 }
 
 static double gauss(void)
 {
-    double u = uniform01(), v = uniform01();
+    double u = uniform01(&hal.rng), v = uniform01(&hal.rng);
     return sqrt(-2.0 * log(u)) * cos(2.0 * M_PI * v);
 }
+
+static bool can_lost(void) { return hal.o.can_loss > 0.0 && uniform01(&hal.rng_can) < hal.o.can_loss; }
 
 void sil_hal_bind(sil_plant_t *plant, const sil_sensor_opts_t *opts, sil_bus_t *bus, double period)
 {
@@ -42,11 +48,18 @@ void sil_hal_bind(sil_plant_t *plant, const sil_sensor_opts_t *opts, sil_bus_t *
     hal.plant = plant;
     hal.bus = bus;
     hal.o = *opts;
-    if (hal.o.latency < 0) hal.o.latency = 0;
-    if (hal.o.latency > SIL_LATENCY_MAX) hal.o.latency = SIL_LATENCY_MAX;
     hal.period = period;
+    double a = hal.o.latency_s > 0.0 ? hal.o.latency_s / period : 0.0;
+    /* a whole number of periods within a part in 1e9 is that number exactly (no blend, as a tick latency was) */
+    double whole = floor(a + 1e-9);
+    hal.lat_ticks = (int)whole;
+    hal.lat_frac = a - whole > 1e-9 ? a - whole : 0.0;
+    if (hal.lat_ticks > SIL_LATENCY_MAX) { hal.lat_ticks = SIL_LATENCY_MAX; hal.lat_frac = 0.0; }
+    hal.enc_step = hal.o.encoder_counts > 0.0 ? 2.0 * M_PI / hal.o.encoder_counts : 0.0;
     hal.rng = opts->seed ^ 0x9E3779B97F4A7C15ull;
     if (hal.rng == 0) hal.rng = 1;
+    hal.rng_can = opts->seed ^ 0xD1B54A32D192ED03ull;
+    if (hal.rng_can == 0) hal.rng_can = 1;
 }
 
 void sil_hal_tick(void) { hal.tick++; }
@@ -62,12 +75,32 @@ void rc_hal_read(rc_inputs_t *in)
         s.dphi_a += hal.o.noise_rate * gauss();
         s.dq += hal.o.noise_rate * gauss();
     }
-    /* latency: the sample taken `latency` ticks ago (the oldest one we have at the start) */
-    const int n = SIL_LATENCY_MAX + 1;
+    /* latency: the sample taken lat_ticks (+ lat_frac) periods ago (the oldest one we have at the start) */
+    const int n = SIL_LATENCY_MAX + 2;
     hal.ring[hal.n_samples % (uint64_t)n] = s;
     hal.n_samples++;
-    uint64_t back = (uint64_t)hal.o.latency < hal.n_samples ? (uint64_t)hal.o.latency : hal.n_samples - 1;
+    uint64_t back = (uint64_t)hal.lat_ticks < hal.n_samples ? (uint64_t)hal.lat_ticks : hal.n_samples - 1;
     sample_t d = hal.ring[(hal.n_samples - 1 - back) % (uint64_t)n];
+    if (hal.lat_frac > 0.0 && back + 1 < hal.n_samples) {
+        const sample_t *o = &hal.ring[(hal.n_samples - 2 - back) % (uint64_t)n];
+        const double f = hal.lat_frac;
+        d.phi_a += f * (o->phi_a - d.phi_a);
+        d.dphi_a += f * (o->dphi_a - d.dphi_a);
+        d.q += f * (o->q - d.q);
+        d.dq += f * (o->dq - d.dq);
+    }
+    /* the IMU (link a): noise and bias on its angle, noise on its rate */
+    if (hal.o.imu_noise > 0.0) d.phi_a += hal.o.imu_noise * gauss();
+    if (hal.o.imu_rate_noise > 0.0) d.dphi_a += hal.o.imu_rate_noise * gauss();
+    d.phi_a += hal.o.imu_bias;
+    /* the shoulder encoder: whole counts; the port differentiates them for the rate */
+    if (hal.enc_step > 0.0) {
+        double qe = hal.enc_step * floor(d.q / hal.enc_step + 0.5);
+        d.dq = hal.have_enc_prev ? (qe - hal.q_enc_prev) / hal.period : 0.0;
+        hal.q_enc_prev = qe;
+        hal.have_enc_prev = true;
+        d.q = qe;
+    }
 
     memset(in, 0, sizeof *in);
     in->t = (float)((double)hal.tick * hal.period);
@@ -76,15 +109,17 @@ void rc_hal_read(rc_inputs_t *in)
     in->q = (float)d.q;
     in->dq = (float)d.dq;
     for (int i = 0; i < 2; i++) {
-        in->grip_closed[i] = hal.plant->grip_cmd[i];
+        in->grip_closed[i] = sil_plant_jaws_closed(hal.plant, i);
         in->grip_on_bar[i] = hal.plant->hold_bar[i] >= 0;
     }
     in->sensors_ok = true;
     in->overrun = false;
 #ifdef SIL_HAVE_BUS
     if (hal.bus) {
-        int k = sil_bus_recv(hal.bus, in->rx, RC_CAN_RX_MAX);
-        in->n_rx = (uint8_t)(k > 0 ? k : 0);
+        int k = sil_bus_recv(hal.bus, in->rx, RC_CAN_RX_MAX), kept = 0;
+        for (int i = 0; i < k; i++)
+            if (!can_lost()) in->rx[kept++] = in->rx[i];
+        in->n_rx = (uint8_t)kept;
     }
 #endif
 }
@@ -94,6 +129,12 @@ void rc_hal_write(const rc_outputs_t *out)
     sil_plant_set_torque(hal.plant, out->tau);
     for (int i = 0; i < 2; i++) sil_plant_set_grip(hal.plant, i, out->grip_close[i]);
 #ifdef SIL_HAVE_BUS
-    if (hal.bus && out->n_tx > 0) sil_bus_send(hal.bus, out->tx, out->n_tx <= RC_CAN_TX_MAX ? out->n_tx : RC_CAN_TX_MAX);
+    if (hal.bus && out->n_tx > 0) {
+        rc_can_frame_t tx[RC_CAN_TX_MAX];
+        int n = 0;
+        for (int i = 0; i < out->n_tx && i < RC_CAN_TX_MAX; i++)
+            if (!can_lost()) tx[n++] = out->tx[i];
+        if (n > 0) sil_bus_send(hal.bus, tx, n);
+    }
 #endif
 }

@@ -10,10 +10,17 @@
 
 #define SIL_LATENCY_MAX 256   /* ticks */
 
+/* The sensors and the bus as the port sees them. All 0 = ideal. */
 typedef struct {
-    double noise_angle;   /* rad, std dev of the angle noise (IMU and encoder); 0 = none */
+    double noise_angle;   /* rad, std dev of the angle noise (IMU and encoder, --noise); 0 = none */
     double noise_rate;    /* rad/s, std dev of the rate noise */
-    int latency;          /* ticks by which every sensor sample arrives late (0..SIL_LATENCY_MAX) */
+    double latency_s;     /* age of every sample when the firmware gets it, s (0..SIL_LATENCY_MAX periods); a
+                           * fraction of a period is the linear blend of the two samples around it */
+    double encoder_counts;  /* shoulder encoder counts per revolution (0 = exact): q is quantised and the port's
+                             * dq is the difference of two quantised readings over the period */
+    double imu_noise, imu_rate_noise;   /* rad, rad/s: std dev of the IMU's angle and rate noise (phi_a) */
+    double imu_bias;      /* rad: constant offset of the IMU's angle */
+    double can_loss;      /* fraction of CAN frames lost, each way */
     uint64_t seed;        /* noise generator seed: same seed, same noise */
 } sil_sensor_opts_t;
 

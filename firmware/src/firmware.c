@@ -12,6 +12,7 @@
 #define PERIOD_MAX 1e-2f      /* 100 Hz: slower and the catch window (a few ms) is missed */
 #define CATCH_TOL_MAX 0.2f    /* m: closing farther than this from the bar misses it */
 #define SAT_TIME_MAX 5.0f     /* s */
+#define GRIP_LEAD_MAX 0.1f    /* s: a gripper slower than this cannot catch a bar passing at several m/s */
 #define CAN_NODE_MAX 15u
 
 void rc_config_default(rc_config_t *cfg)
@@ -19,18 +20,21 @@ void rc_config_default(rc_config_t *cfg)
     cfg->period = 1e-3f;
     cfg->catch_tol = 0.02f;
     cfg->sat_time_max = 0.2f;
+    cfg->grip_lead = (float)RC_ROBOT_GRIP_CLOSE_S;
     cfg->can_node = 0u;
 }
 
 static rc_result_t config_check(const rc_config_t *c)
 {
-    if (!isfinite(c->period) || !isfinite(c->catch_tol) || !isfinite(c->sat_time_max))
+    if (!isfinite(c->period) || !isfinite(c->catch_tol) || !isfinite(c->sat_time_max) || !isfinite(c->grip_lead))
         return RC_ERR_NAN;
     if (!(c->period >= PERIOD_MIN && c->period <= PERIOD_MAX))
         return RC_ERR_RANGE;
     if (!(c->catch_tol > 0.0f && c->catch_tol <= CATCH_TOL_MAX))
         return RC_ERR_RANGE;
     if (!(c->sat_time_max > 0.0f && c->sat_time_max <= SAT_TIME_MAX))
+        return RC_ERR_RANGE;
+    if (!(c->grip_lead >= 0.0f && c->grip_lead <= GRIP_LEAD_MAX))
         return RC_ERR_RANGE;
     if (c->can_node > CAN_NODE_MAX)
         return RC_ERR_RANGE;
@@ -48,6 +52,7 @@ rc_result_t rc_fw_init(rc_fw_t *fw, const rc_config_t *cfg)
     rc_plan_store_init(&fw->plans);
     fw->tel = (rc_telemetry_t){0};
     rc_phase_init(&fw->beh, cfg->period, cfg->catch_tol, cfg->sat_time_max);
+    fw->beh.grip_lead = cfg->grip_lead;
     rc_proto_init(&fw->proto, cfg->can_node);
     return RC_OK;
 }

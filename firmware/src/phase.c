@@ -434,9 +434,11 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->phase == RC_PHASE_FLIGHT) {
             const rc_vec2_t e = rc_flight_tip_to_bar(&b->flight, m, &b->js, tf);
             const float dist = sqrtf(e.x * e.x + e.y * e.y);
-            /* close on the measured tip distance, or at the predicted catch time at the latest */
+            /* jaws that take grip_lead to close get the command that long before the predicted catch time;
+             * instant jaws close on the measured tip distance, or at the predicted catch time at the latest */
             b->flight.dist_prev = dist;
-            if (dist < CLOSE_FRAC * b->catch_tol || tf >= b->flight.T)
+            const bool near = b->grip_lead <= 0.0f && dist < CLOSE_FRAC * b->catch_tol;
+            if (near || tf + b->grip_lead >= b->flight.T)
                 enter(b, RC_PHASE_CATCH);
         }
         if (b->phase == RC_PHASE_CATCH) {

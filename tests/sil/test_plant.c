@@ -365,6 +365,144 @@ static void test_actuator_limits(void **st)
     sil_plant_free(&p);
 }
 
+/* ---- a plant that differs from the belief (plant file terms, sil/plant_file.h) ---- */
+
+/* Real jaws take grip_close_s to close and hold only a bar that is within the tolerance at that instant: the
+ * throw of test_catch_forms_hinge_at_tip (closest approach at t = 0.1 s, 3 m/s) is caught when the command
+ * leads the approach by the closing time, and missed when it comes at the approach (the tip is 45 mm past). */
+static bool real_jaws_catch(double lead, double close_s)
+{
+    sil_robot_t saved = rob;
+    rob.grip_close_s = close_s;
+    sil_plant_t p;
+    throw_at_bar(&p, 0.005, 0.02, false);
+    bool caught = false;
+    for (int k = 0; k < 300 && !caught; k++) {
+        if (fabs(k * DT - (0.1 - lead)) < 0.5 * DT) sil_plant_set_grip(&p, 1, true);
+        sil_plant_step(&p);
+        caught = p.ev.caught;
+        if (caught) assert_true(p.ev.dist <= 0.02);
+    }
+    sil_plant_free(&p);
+    rob = saved;
+    return caught;
+}
+
+static void test_real_jaws_hold_only_a_bar_inside_them_when_they_close(void **st)
+{
+    (void)st;
+    assert_true(real_jaws_catch(0.015, 0.015));    /* commanded a closing time ahead */
+    assert_false(real_jaws_catch(0.0, 0.015));     /* commanded at the approach: closes 45 mm past the bar */
+    assert_false(real_jaws_catch(0.030, 0.015));   /* far too early: closed 45 mm short, empty */
+    assert_true(real_jaws_catch(0.0, 0.0));        /* ideal jaws: the command at the approach is enough */
+}
+
+/* A passive 2 s swing with the given joint terms: energy lost, and the work the viscous terms did on the way
+ * (sum of c w^2 dt, w the joint's rate): equal if the friction is what the plant file says. */
+static double swing_energy_loss(double cv, double cc, double bv, double *visc_work)
+{
+    sil_robot_t saved = rob;
+    rob.shoulder_viscous = cv; rob.shoulder_coulomb = cc; rob.bar_viscous = bv;
+    sil_plant_t p;
+    sil_meas_t m;
+    assert_true(sil_plant_init(&p, &rob, bars2, 2, DT, 0.02));
+    sil_plant_hang(&p, 0, 0, 0.8, 0.5, 0.0, 0.0);
+    sil_plant_measure(&p, &m);
+    double e0 = m.energy, w = 0.0, prev = cv * m.dq * m.dq + bv * m.dphi_a * m.dphi_a;
+    for (int k = 0; k < 2000; k++) {
+        sil_plant_step(&p);
+        sil_plant_measure(&p, &m);
+        double now = cv * m.dq * m.dq + bv * m.dphi_a * m.dphi_a;
+        w += 0.5 * (prev + now) * DT;
+        prev = now;
+    }
+    sil_plant_free(&p);
+    rob = saved;
+    *visc_work = w;
+    return e0 - m.energy;
+}
+
+static void test_friction_takes_the_energy_it_should(void **st)
+{
+    (void)st;
+    double w0, wv, wb, wc;
+    double ideal = swing_energy_loss(0, 0, 0, &w0), sv = swing_energy_loss(0.05, 0, 0, &wv);
+    double bv = swing_energy_loss(0, 0, 0.02, &wb), sc = swing_energy_loss(0, 0.3, 0, &wc);
+    printf("fidelity: 2 s passive swing from (0.8, 0.5) rad, energy lost: ideal %.2e J; shoulder viscous 0.05: "
+           "%.4f J (integral of c dq^2: %.4f J); bar viscous 0.02: %.4f J (%.4f J); shoulder Coulomb 0.3 N m: %.4f J\n",
+           ideal, sv, wv, bv, wb, sc);
+    assert_true(fabs(ideal) < 1e-3);
+    assert_true(fabs(sv - wv) < 0.02 * wv && wv > 0.05);
+    assert_true(fabs(bv - wb) < 0.02 * wb && wb > 0.02);
+    assert_true(sc > 0.05);
+}
+
+static void test_coulomb_friction_holds_the_shoulder_below_its_level(void **st)
+{
+    (void)st;
+    sil_robot_t saved = rob;
+    rob.shoulder_coulomb = 0.3;
+    sil_plant_t p;
+    sil_meas_t m;
+    /* in flight with no gravity torque about the shoulder... hanging straight down, a 0.2 N m torque: stuck */
+    assert_true(sil_plant_init(&p, &rob, bars2, 2, DT, 0.02));
+    sil_plant_hang(&p, 0, 0, 0, 0, 0, 0);
+    for (int k = 0; k < 500; k++) { sil_plant_set_torque(&p, 0.2); sil_plant_step(&p); }
+    sil_plant_measure(&p, &m);
+    double q_stuck = fabs(m.q);
+    for (int k = 0; k < 500; k++) { sil_plant_set_torque(&p, 2.0); sil_plant_step(&p); }
+    sil_plant_measure(&p, &m);
+    printf("fidelity: Coulomb 0.3 N m: shoulder after 0.5 s at 0.2 N m %.2e rad, then at 2 N m %.3f rad\n", q_stuck,
+           fabs(m.q));
+    assert_true(q_stuck < 1e-3);
+    assert_true(fabs(m.q) > 0.05);
+    sil_plant_free(&p);
+    rob = saved;
+}
+
+static void test_motor_lag_is_first_order(void **st)
+{
+    (void)st;
+    sil_robot_t saved = rob;
+    rob.motor_lag_s = 0.003;
+    sil_plant_t p;
+    assert_true(sil_plant_init(&p, &rob, bars2, 2, DT, 0.02));
+    sil_plant_hang(&p, 0, 0, 0, 0, 0, 0);
+    double worst = 0;
+    for (int k = 1; k <= 15; k++) {
+        sil_plant_set_torque(&p, 5.0);
+        sil_plant_step(&p);
+        double want = 5.0 * (1.0 - exp(-k * DT / rob.motor_lag_s));
+        if (fabs(p.tau_applied - want) > worst) worst = fabs(p.tau_applied - want);
+    }
+    printf("fidelity: motor lag 3 ms, 5 N m step: worst error against 1 - exp(-t/T) %.2e N m\n", worst);
+    assert_true(worst < 1e-9);
+    sil_plant_free(&p);
+    rob = saved;
+}
+
+static void test_torque_ripple_bounds_the_applied_torque(void **st)
+{
+    (void)st;
+    sil_robot_t saved = rob;
+    rob.torque_ripple = 0.05;
+    sil_plant_t p;
+    assert_true(sil_plant_init(&p, &rob, bars2, 2, DT, 0.02));
+    sil_plant_hang(&p, 0, 0, 0.5, 0, 0, 0);
+    double lo = 1e9, hi = -1e9;
+    for (int k = 0; k < 1500; k++) {
+        sil_plant_set_torque(&p, 3.0);
+        sil_plant_step(&p);
+        lo = fmin(lo, p.tau_applied);
+        hi = fmax(hi, p.tau_applied);
+    }
+    printf("fidelity: 5 %% ripple on 3 N m over 1.5 s of swing: applied %.3f..%.3f N m\n", lo, hi);
+    assert_true(lo >= 3.0 * 0.95 - 1e-12 && hi <= 3.0 * 1.05 + 1e-12);
+    assert_true(hi - lo > 0.2);   /* the shoulder moved through many ripple periods */
+    sil_plant_free(&p);
+    rob = saved;
+}
+
 /* Same inputs -> bit-identical trajectory (swing, release, flight, catch). */
 static void run_scenario(double *out, int n)
 {
@@ -394,6 +532,9 @@ static void test_deterministic(void **st)
 int main(void)
 {
     sil_robot_from_params(&rob);
+    /* the fidelity tests take ideal jaws and motor; the plant-file tests set their own terms */
+    rob.grip_close_s = 0.0;
+    rob.motor_lag_s = 0.0;
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_passive_swing_matches_rk4),
         cmocka_unit_test(test_forced_swing_on_gripper_b_matches_rk4),
@@ -404,6 +545,11 @@ int main(void)
         cmocka_unit_test(test_no_catch_outside_tolerance_or_open),
         cmocka_unit_test(test_actuator_limits),
         cmocka_unit_test(test_deterministic),
+        cmocka_unit_test(test_real_jaws_hold_only_a_bar_inside_them_when_they_close),
+        cmocka_unit_test(test_friction_takes_the_energy_it_should),
+        cmocka_unit_test(test_coulomb_friction_holds_the_shoulder_below_its_level),
+        cmocka_unit_test(test_motor_lag_is_first_order),
+        cmocka_unit_test(test_torque_ripple_bounds_the_applied_torque),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -4,7 +4,7 @@ C build needs no virtual environment."""
 import argparse
 import json
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 PARAMS_FILE = Path(__file__).resolve().parents[2] / "firmware" / "config" / "robot.json"
@@ -25,6 +25,10 @@ class Robot:
     tau_max: float
     rate_max: float
     theta2_max: float
+    # measured on the bench, optional (0 = ideal): the jaws' closing time (the firmware commands the close this
+    # long before the catch) and the motor's first-order torque lag
+    grip_close_s: float = 0.0
+    motor_lag_s: float = 0.0
 
     @property
     def M(self):
@@ -40,13 +44,16 @@ class Robot:
 
     def swapped(self):
         """The same robot seen from gripper 2 (after a catch the links change roles)."""
-        return Robot(m1=self.m2, l1=self.l2, lc1=self.l2 - self.lc2, I1=self.I2,
-                     m2=self.m1, l2=self.l1, lc2=self.l1 - self.lc1, I2=self.I1,
-                     g=self.g, tau_max=self.tau_max, rate_max=self.rate_max, theta2_max=self.theta2_max)
+        return replace(self, m1=self.m2, l1=self.l2, lc1=self.l2 - self.lc2, I1=self.I2,
+                       m2=self.m1, l2=self.l1, lc2=self.l1 - self.lc1, I2=self.I1)
 
 
 class ParamError(ValueError):
     pass
+
+
+# optional keys: name -> largest value (s)
+OPTIONAL = {"grip_close_s": 0.1, "motor_lag_s": 0.05}
 
 
 def validate(d):
@@ -54,8 +61,18 @@ def validate(d):
     if d.get("version") != VERSION:
         raise ParamError(f"robot parameters: version {d.get('version')!r}, expected {VERSION}")
     names = [f.name for f in fields(Robot)]
+    unknown = sorted(k for k in d if k not in names and k not in ("version", "_doc"))
+    if unknown:
+        raise ParamError(f"robot parameters: unknown key(s) {', '.join(unknown)}")
     vals = {}
+    for n, top in OPTIONAL.items():
+        v = d.get(n, 0.0)
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not 0 <= v <= top:
+            raise ParamError(f"robot parameters: {n} = {v!r} must be a number in 0..{top}")
+        vals[n] = float(v)
     for n in names:
+        if n in OPTIONAL:
+            continue
         v = d.get(n)
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v <= 0:
             raise ParamError(f"robot parameters: {n} = {v!r} must be a finite number > 0")

@@ -42,6 +42,8 @@ typedef struct rc_config_s {
     float period;          /* control period, s (default 1e-3) */
     float catch_tol;       /* m: tip-to-bar distance at which to close the open gripper */
     float sat_time_max;    /* s: torque saturated longer than this -> RC_FAULT_SATURATION */
+    float grip_lead;       /* s: the jaws' closing time; the close goes out this long before the predicted catch
+                            * (default robot.json grip_close_s; 0 = instant jaws: close on the tip distance) */
     uint32_t can_node;     /* CAN node id (0..15), selects the frame ids, see the DBC */
 } rc_config_t;
 

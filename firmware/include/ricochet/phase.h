@@ -17,6 +17,7 @@ typedef struct {
     int phase;                /* rc_phase_t */
     int fault;                /* rc_fault_t (latched until rc_phase_abort) */
     float period, catch_tol, sat_time_max;
+    float grip_lead;          /* s: close command this long before the predicted catch (0: on the tip distance) */
     rc_model_t model[2];      /* [RC_GRIP_A]: hanging from gripper a (robot.json), [RC_GRIP_B]: swapped */
     int holding;              /* gripper on the bar (or, in flight, the one that let go) */
     rc_gains_t gains;
