@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ricochet import container as C
-from ricochet import ncp
+from ricochet.plan import ncp
 from conftest import REPO
 
 

@@ -1,11 +1,11 @@
-"""The reduced leap model (tools/ricochet/leapsim.py) against independent checks: energy and work balances,
-a time-stepped integration of (1)-(2), the project model (ricochet.model), and misses reported as misses."""
+"""The reduced leap model (tools/ricochet/plan/leapsim.py) against independent checks: energy and work balances,
+a time-stepped integration of (1)-(2), the project model (ricochet.plan.model), and misses reported as misses."""
 import math
 
 import numpy as np
 import pytest
 
-from ricochet import leapsim, model
+from ricochet.plan import leapsim, model
 from ricochet.params import load
 
 R = load()
@@ -23,7 +23,7 @@ def rk4(f, y, dt, n):
 
 
 def test_passive_swing_conserves_energy():
-    # (1)-(2) with tau = 0: hang_accel must conserve the energy of ricochet.model (independent formula)
+    # (1)-(2) with tau = 0: hang_accel must conserve the energy of ricochet.plan.model (independent formula)
     def f(y):
         a1, a2 = M.hang_accel(*y, 0.0)
         return np.array([y[2], y[3], a1, a2])
@@ -122,7 +122,7 @@ def test_hermite_is_exact_on_cubics():
 def test_solve_flight_lands_gripper_2_on_the_bar_in_an_independent_flight():
     rel = leapsim.Release(0.62, -0.07, 8.25, -10.94)   # a whip release that reaches about 4 m
     d, h = 3.6, 0.0   # three catches: both elbow branches
-    from ricochet.takeoff import flight_candidates
+    from ricochet.plan.takeoff import flight_candidates
     cands = flight_candidates(M, rel, d, h)
     assert len(cands) >= 2, "this release reaches bar B"
     for th2f, tf in cands:
@@ -144,7 +144,7 @@ def test_solve_flight_lands_gripper_2_on_the_bar_in_an_independent_flight():
 
 
 def _plan(d=4.0, h=0.0):
-    from ricochet.takeoff import plan_takeoff
+    from ricochet.plan.takeoff import plan_takeoff
     return plan_takeoff(d, h).fields()
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ricochet import model
+from ricochet.plan import model
 from conftest import REPO
 
 rng = np.random.default_rng(7)

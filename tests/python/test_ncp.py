@@ -6,8 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ricochet import ncp, profiles
-from ricochet.fminsearch import fminsearch
+from ricochet.plan import ncp, profiles
+from ricochet.plan.fminsearch import fminsearch
 from rigid_flight import Chain, fly
 
 COURSES = [(d, h) for d in (2.5, 3.0, 4.0, 5.5, 7.0, 8.0) for h in (-0.5, 0.0, 0.5)]

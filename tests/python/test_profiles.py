@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from ricochet import profiles
+from ricochet.plan import profiles
 
 TF, A, B, W = 0.83, 0.41, -0.37, -6.5
 

@@ -51,7 +51,7 @@ def node():
 @pytest.fixture(scope="module")
 def plan_blob():
     """A real plan for the Section IV-A example from the take-off planner."""
-    from ricochet.takeoff import encode_container, plan_takeoff
+    from ricochet.plan.takeoff import encode_container, plan_takeoff
     plan = plan_takeoff(2.5, -0.5)
     return encode_container(plan.fields(), plan_id=0x25)
 

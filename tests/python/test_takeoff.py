@@ -1,4 +1,4 @@
-"""The take-off planner (tools/ricochet/takeoff.py): every course of the range gets a reachable plan that the
+"""The take-off planner (tools/ricochet/plan/takeoff.py): every course of the range gets a reachable plan that the
 reduced model flies to bar B within the limits, from the state the firmware's pump reaches; infeasible courses
 are rejected with a reason; the container and the CLI carry the plan."""
 import json
@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ricochet import leapsim
+from ricochet.plan import leapsim
 from ricochet.params import load
-from ricochet.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
 
 R = load()
 ROOT = Path(__file__).resolve().parents[2]
@@ -164,7 +164,7 @@ def test_plans_are_deterministic():
 def test_a_plan_without_correction_margins_is_flagged_not_hidden():
     # margins no take-off can keep (one Newton step of the correction landing within 1 um): the least-torque
     # reachable plan comes back marked robust = False, and it still flies exactly at the planned release
-    from ricochet.takeoff import Margins
+    from ricochet.plan.takeoff import Margins
     p = plan_takeoff(4.0, 0.0, robot=R, margins=Margins(corr_step_miss=1e-6), max_starts=2, give_up_starts=2)
     assert p.robust is False
     sim = leapsim.simulate(R, p.fields())

@@ -1,5 +1,5 @@
 /* test_model.c: the reduced model (firmware/src/model.c) against the planner's golden values
- * (tests/golden/model_v1.json, written by python -m ricochet.model), against the independent double-precision
+ * (tests/golden/model_v1.json, written by python -m ricochet.plan.model), against the independent double-precision
  * plant (tests/support/acrobot_sim.c), and its own identities (swapped frame, energy, momentum, tip). */
 #include <stdarg.h>
 #include <stddef.h>

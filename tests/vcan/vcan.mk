@@ -1,7 +1,7 @@
 # tests/vcan/vcan.mk (included by mk/can.mk): the SocketCAN tests, run for real inside the QEMU guest.
 VCAN_PLAN := $(BUILD)/vcan/plan.bin
 
-$(VCAN_PLAN): tools/ricochet/takeoff.py firmware/config/robot.json | venv
+$(VCAN_PLAN): tools/ricochet/plan/takeoff.py firmware/config/robot.json | venv
 	@mkdir -p $(@D)
 	$(PY) -m ricochet takeoff --d 2.5 --h -0.5 --plan-id 37 --out $@ >/dev/null
 

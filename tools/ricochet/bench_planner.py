@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ricochet import ncp
+from ricochet.plan import ncp
 from ricochet.params import load
 
 CMD = "make bench-planner  (= .venv/bin/python -m ricochet.bench_planner build/bench/planner.md)"
@@ -56,7 +56,7 @@ def main(argv=None):
         "## Planner (NCP)",
         "",
         f"Command: `{CMD}`. {n} random courses, d uniform in [2.5, 8] m, h uniform in [-0.5, 0.5] m (seed 2024), "
-        "beta0 = pi/4, k = 0.5, b = 0, TABLE I robot; wall time of one `ricochet.ncp.plan` call each (infeasible "
+        "beta0 = pi/4, k = 0.5, b = 0, TABLE I robot; wall time of one `ricochet.plan.ncp.plan` call each (infeasible "
         "courses included: they end in `Infeasible`). Load average (1 min) at the start and the end of the run: "
         f"{load0:.2f}, {load1:.2f} on {os.cpu_count()} CPUs.",
         "",
@@ -70,7 +70,7 @@ def main(argv=None):
         f"Ratio default / paper (medians, same run): {res['default'][0] / res['paper'][0]:.3f} "
         f"(default is {res['paper'][0] / res['default'][0]:.1f}x faster). Target: default <= 1 ms per plan.",
         "",
-        f"Vectorised grid `ricochet.ncp.plan_grid` over 100 x 100 (d, h) in [2.5, 8] x [-0.5, 0.5]: "
+        f"Vectorised grid `ricochet.plan.ncp.plan_grid` over 100 x 100 (d, h) in [2.5, 8] x [-0.5, 0.5]: "
         f"{t_grid:.2f} s wall ({c_grid:.2f} s CPU) for 10,000 plans ({t_grid * 0.1:.3f} ms per plan), {feas} feasible, "
         f"max |e| = {worst_e:.1e} rad. Target: <= 10 s.",
         "",

@@ -8,9 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-from ricochet import leapsim
+from ricochet.plan import leapsim
 from ricochet.params import load
-from ricochet.takeoff import InfeasibleCourse, plan_takeoff
+from ricochet.plan.takeoff import InfeasibleCourse, plan_takeoff
 
 GRID = [(d, h) for d in (2.5, 3, 4, 5, 6, 7, 8) for h in (-0.5, 0.0, 0.5)]
 CMD = "make bench-takeoff  (.venv/bin/python -m ricochet.bench_takeoff build/bench/takeoff.md)"
@@ -45,8 +45,8 @@ def main(argv=None):
     lines = [
         "## Take-off planner: reachable leaps across the range",
         "",
-        f"Command: `{CMD}`. Each course planned by `ricochet.takeoff.plan_takeoff` (defaults), then flown in the",
-        "reduced model (`ricochet.leapsim.simulate`) from its float32 tables: 'miss' releases exactly at theta10;",
+        f"Command: `{CMD}`. Each course planned by `ricochet.plan.takeoff.plan_takeoff` (defaults), then flown in the",
+        "reduced model (`ricochet.plan.leapsim.simulate`) from its float32 tables: 'miss' releases exactly at theta10;",
         "'tick' releases at the first 1 kHz tick past it with no in-flight correction; 'corr' also pumps 0.15 J",
         "short and re-plans the flight from the reached release (what the firmware must do).",
         "",

@@ -1,5 +1,5 @@
-"""`ricochet fly --d D --h H [--json]`: plan one leap (ricochet.takeoff), write its plan container, fly it in the SIL
-from hanging at rest on bar A to a settled swing on bar B, and print the summary. Exit status 0 when bar B is
+"""`ricochet fly --d D --h H [--json]`: plan one leap (ricochet.plan.takeoff), write its plan container, fly it in the
+SIL from hanging at rest on bar A to a settled swing on bar B, and print the summary. Exit status 0 when bar B is
 caught and the swing after it is stable, 1 on a miss, 2 when the leap cannot be planned (nothing is flown)."""
 import json
 import sys
@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ricochet import sil
 from ricochet.params import ParamError, load
-from ricochet.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
 
 PLAN_KEYS = ("strategy", "e_pump", "theta10", "theta20", "dtheta10", "dtheta20", "theta1f", "theta2f", "tf", "v0",
              "beta0", "H0", "peak_torque", "catch_speed", "body_turns", "takeoff_time_s", "plan_time_s")

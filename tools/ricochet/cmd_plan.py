@@ -4,7 +4,7 @@ import json
 import math
 import sys
 
-from ricochet import ncp
+from ricochet.plan import ncp
 from ricochet.params import ParamError, load
 
 FIELDS = ("theta_c0", "l_c0", "theta_cf", "l_cf", "v0", "tf", "beta0", "theta10", "theta20", "dtheta10",

@@ -41,7 +41,7 @@ def _container(args):
             return f.read()
     if args.h is None:
         raise ValueError("--d needs --h")
-    from ricochet.takeoff import encode_container, plan_takeoff
+    from ricochet.plan.takeoff import encode_container, plan_takeoff
     plan_id = args.plan_id if args.plan_id is not None else secrets.randbelow(2 ** 32 - 1) + 1
     plan = plan_takeoff(args.d, args.h, k=args.k, b=args.b)
     return encode_container(plan.fields(), plan_id=plan_id)

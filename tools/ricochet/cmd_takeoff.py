@@ -1,10 +1,10 @@
-"""`ricochet takeoff`: plan a leap the firmware can reach (ricochet.takeoff) and write its plan container."""
+"""`ricochet takeoff`: plan a leap the firmware can reach (ricochet.plan.takeoff) and write its plan container."""
 import json
 import math
 import sys
 
 from ricochet.params import load, ParamError
-from ricochet.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
 
 
 def add_arguments(p):

@@ -1,7 +1,7 @@
 """`ricochet traverse --course FILE [--bus SPEC] [--report DIR]`: fly a course of bars leap after leap over CAN, and
 write a report (docs/demo.md).
 
-1. Plans every leap of the course (ricochet.takeoff, two processes). Planning stops at the first leap that cannot
+1. Plans every leap of the course (ricochet.plan.takeoff, two processes). Planning stops at the first leap that cannot
    be planned: the robot then flies only the leaps before it and stays hanging on that leap's bar.
 2. Starts the SIL on the bus (default: its embedded socketcand endpoint on 127.0.0.1, a free port) on the course
    it can fly, and a second client beside the commanding one that records every frame of the bus (the CAN log).
@@ -69,7 +69,7 @@ def _plan_one(job):
     """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds)."""
     i, d, h = job
     from ricochet.params import load
-    from ricochet.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+    from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
     t0 = time.perf_counter()
     try:
         plan = plan_takeoff(d, h, robot=load())

@@ -164,8 +164,9 @@ def decode(buf, robot=None):
 
 def fields_from_plan(plan, plan_id, n_takeoff=32, n_flight=32, theta1_to=None, kind=None):
     """The container fields of a planner result: header floats from the plan, the take-off constraint table
-    (ricochet.profiles.takeoff_table) and the flight table of the plan's own profile (ricochet.profiles.table)."""
-    from ricochet import profiles
+    (ricochet.plan.profiles.takeoff_table) and the flight table of the plan's own profile
+    (ricochet.plan.profiles.table)."""
+    from ricochet.plan import profiles
     kind = kind or plan.profile
     th1, phi, slope = profiles.takeoff_table(plan, n_takeoff, theta1_to)
     _, th2, dth2 = profiles.table(plan, n_flight, kind)
@@ -184,7 +185,7 @@ def golden(robot=None):
     """(bytes, json dict) of the golden vector: a default-mode plan for GOLDEN_COURSE, with its decoded fields
     (float32 values written as the doubles they equal, so C can compare them exactly)."""
     import json
-    from ricochet import ncp
+    from ricochet.plan import ncp
     robot = robot or load()
     g = GOLDEN_COURSE
     p = ncp.plan(g["d"], g["h"], robot=robot)

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ricochet import model, profiles  # noqa: E402
+from ricochet.plan import model, profiles  # noqa: E402
 
 
 def trajectory(plan, robot, n=801):

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ricochet import model as rmodel, profiles
+from ricochet.plan import model as rmodel, profiles
 
 
 class Model:
@@ -46,7 +46,7 @@ class Model:
         self.beta = r.l2 - self.Q / self.M
         self.e_rest = -r.g * (self.P + self.Q)   # potential of hanging straight down (the minimum)
 
-    # ---- hanging on bar A (geometry, momentum and energy come from ricochet.model) ----
+    # ---- hanging on bar A (geometry, momentum and energy come from ricochet.plan.model) ----
     def potential(self, th1, th2):
         """Potential energy above hanging straight down at rest, J."""
         return rmodel.energy(self.robot, th1, th2, 0.0, 0.0) - rmodel.energy_rest(self.robot)
@@ -131,7 +131,7 @@ class Model:
 
 
 def c1_profile(t, tf, th20, th2f, dth20):
-    """theta2(t), theta2'(t), theta2''(t) of the C1 flight profile (ricochet.profiles, kind "c1")."""
+    """theta2(t), theta2'(t), theta2''(t) of the C1 flight profile (ricochet.plan.profiles, kind "c1")."""
     return profiles.evaluate("c1", np.asarray(t, float) / tf, tf, th20, th2f, dth20)
 
 

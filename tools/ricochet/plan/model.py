@@ -260,13 +260,13 @@ def golden_doc(table1: Robot):
     """The model's values on GOLDEN_STATES for the TABLE I robot and GOLDEN_UNEQUAL (same g and limits)."""
     from dataclasses import asdict, replace
     robots = {"table1": table1, "unequal": replace(table1, **GOLDEN_UNEQUAL)}
-    out = {"_doc": "Golden values of ricochet.model for the C model tests (firmware/src/model.c). For each robot "
+    out = {"_doc": "Golden values of ricochet.plan.model for the C model tests (firmware/src/model.c). For each robot "
                    "(its parameters under 'robot') and each state [theta1, theta2, dtheta1, dtheta2] (rad, rad/s; "
                    "theta1 absolute from the downward vertical, theta2 relative, gripper 1 pinned at the origin): "
                    "com = [x, y] of the CoM from gripper 1 (m), l_c = |com| (m), theta_c = CoM angle from the "
                    "downward vertical (rad), H = angular momentum about the CoM (kg m^2/s), v_com = CoM velocity "
                    "of the pinned chain (m/s), energy = kinetic + potential with zero at bar height (J), "
-                   "c = [c1..c5] of H. Written by `python -m ricochet.model --golden tests/golden/model_v1.json`.",
+                   "c = [c1..c5] of H. Written by `python -m ricochet.plan.model --golden tests/golden/model_v1.json`.",
            "version": 1, "robots": {}}
     th = np.array(GOLDEN_STATES)
     for name, r in robots.items():

@@ -22,8 +22,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ricochet import model, ncp_scalar, profiles
-from ricochet.fminsearch import fminsearch
+from ricochet.plan import model, ncp_scalar, profiles
+from ricochet.plan.fminsearch import fminsearch
 from ricochet.params import load
 
 MODES = ("paper", "fold", "default")

@@ -13,7 +13,7 @@ from math import atan, atan2, cos, pi, sin, sqrt, tan
 
 import numpy as np
 
-from ricochet import model, profiles
+from ricochet.plan import model, profiles
 
 
 class Consts:

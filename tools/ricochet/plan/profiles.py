@@ -103,7 +103,7 @@ def _field(p, name):
 def table(plan_or_fields, n, kind=None):
     """The flight table: (t, theta2, dtheta2), n samples on the uniform grid 0..tf.
 
-    plan_or_fields: a ricochet.ncp.Plan or a dict with tf, theta20, theta2f, dtheta20 (and optionally profile).
+    plan_or_fields: a ricochet.plan.ncp.Plan or a dict with tf, theta20, theta2f, dtheta20 (and optionally profile).
     kind: "c1" or "half_sine"; None takes the plan's own profile (a plan closes, e = 0, only for the profile it was
     solved with)."""
     if kind is None:

@@ -26,8 +26,8 @@ from math import comb
 import nlopt
 import numpy as np
 
-from ricochet import leapsim, profiles
-from ricochet.leapsim import Model, Release
+from ricochet.plan import leapsim, profiles
+from ricochet.plan.leapsim import Model, Release
 from ricochet.params import load
 
 
