@@ -3,7 +3,7 @@
 
 1. Download and arm a full plan (the planner's 2.5 m leap, 64 + 64 table samples: the largest container, 1108 B):
    the firmware (ricochet-can-node: the real firmware on the SIL's bus endpoint, 1 kHz real time) against
-   ricochet.protocol (cantools + can-isotp over python-can's socketcand client); from the first ISO-TP frame to the
+   ricochet.can.protocol (cantools + can-isotp over python-can's socketcand client); from the first ISO-TP frame to the
    arm's acknowledgement. Also the whole `ricochet send-plan --plan` command, process start to exit.
 2. Frames per second the endpoint delivers to two python-can clients at once, without loss: the endpoint (bus_flood:
    the same sil/bus.c the SIL links) offers K frames per 1 ms tick, each client counts what arrives and checks the
@@ -25,8 +25,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
 
-from ricochet.bus import open_bus  # noqa: E402
-from ricochet.protocol import Robot  # noqa: E402
+from ricochet.can.bus import open_bus  # noqa: E402
+from ricochet.can.protocol import Robot  # noqa: E402
 
 # Container bytes the firmware's plan check sweeps per tick: read from its header, the one place it is set.
 RC_CHECK_BYTES = int(re.search(r"#define RC_PROTO_PLAN_CHECK_BYTES (\d+)u",
@@ -150,7 +150,7 @@ def main(node_bin, flood_bin, tick_bin, plan, out):
         "firmware at 1 kHz real time (build/bin/ricochet-can-node), python-can 4.6.1's socketcand client.",
         "",
         f"Download and arm a full plan ({len(blob)} B container, the planner's 2.5 m leap, 64 + 64 table samples), "
-        f"first ISO-TP frame to the ARM acknowledgement, {len(times)} runs with ricochet.protocol: "
+        f"first ISO-TP frame to the ARM acknowledgement, {len(times)} runs with ricochet.can.protocol: "
         f"median **{statistics.median(times):.1f} ms**, min {min(times):.1f} ms, max {max(times):.1f} ms "
         "(target <= 100 ms).",
         f"The whole `ricochet send-plan --plan FILE` command (Python start, imports, connect, download, ack, arm, "

@@ -7,7 +7,7 @@ import zlib
 import numpy as np
 import pytest
 
-from ricochet import container as C
+from ricochet.can import container as C
 from ricochet.plan import ncp
 from conftest import REPO
 

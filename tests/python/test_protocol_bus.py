@@ -15,9 +15,9 @@ from pathlib import Path
 import can
 import pytest
 
-from ricochet import protocol
-from ricochet.bus import open_bus
-from ricochet.protocol import CommandRefused, PlanRejected, Robot
+from ricochet.can import protocol
+from ricochet.can.bus import open_bus
+from ricochet.can.protocol import CommandRefused, PlanRejected, Robot
 
 ROOT = Path(__file__).resolve().parents[2]
 NODE = ROOT / "build" / "bin" / "ricochet-can-node"

@@ -10,7 +10,7 @@ from pathlib import Path
 import can
 import pytest
 
-from ricochet import bus, protocol
+from ricochet.can import bus, protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 TOOL = ROOT / "build" / "tests" / "can" / "frames_tool"

@@ -136,7 +136,7 @@ def test_container_layout(tmp_path):
     assert hdr[4] == pytest.approx(p.e_pump, rel=1e-6) and hdr[6] == pytest.approx(p.theta10, rel=1e-6)
     tabs = struct.unpack_from(f"<{2 * n_to + 2 * n_fl}f", blob, 80)
     assert np.allclose(tabs[:n_to], p.to_theta2, atol=1e-6)
-    from ricochet import container
+    from ricochet.can import container
     back = container.decode(blob)
     for k, v in p.fields().items():
         assert np.allclose(back[k], v, rtol=1e-6, atol=1e-6), k

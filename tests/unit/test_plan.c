@@ -417,7 +417,7 @@ static void test_store_rejection_changes_nothing(void **state)
     assert_memory_equal(&s, &before, sizeof s);
 }
 
-/* ---- the shared golden vector (written by tools/ricochet/container.py) ---- */
+/* ---- the shared golden vector (written by tools/ricochet/can/container.py) ---- */
 
 static char golden_json[65536];
 
@@ -451,7 +451,7 @@ static void test_golden_vector(void **state)
 {
     (void)state;
     FILE *f = fopen("tests/golden/plan_v1.bin", "rb");
-    assert_non_null(f);  /* written by `python -m ricochet.container --golden tests/golden` */
+    assert_non_null(f);  /* written by `python -m ricochet.can.container --golden tests/golden` */
     static uint8_t g[RC_PLAN_MAX_BYTES + 1];
     const size_t len = fread(g, 1, sizeof g, f);
     fclose(f);

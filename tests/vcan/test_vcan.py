@@ -14,9 +14,9 @@ from pathlib import Path
 import can
 import pytest
 
-from ricochet import protocol
-from ricochet.bus import open_bus
-from ricochet.protocol import PlanRejected, Robot
+from ricochet.can import protocol
+from ricochet.can.bus import open_bus
+from ricochet.can.protocol import PlanRejected, Robot
 
 ROOT = Path(__file__).resolve().parents[2]
 NODE = ROOT / "build" / "bin" / "ricochet-can-node"

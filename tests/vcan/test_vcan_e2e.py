@@ -10,7 +10,7 @@ from pathlib import Path
 import can
 import pytest
 
-from ricochet import protocol
+from ricochet.can import protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 SIL = ROOT / "build" / "bin" / "ricochet-sil"

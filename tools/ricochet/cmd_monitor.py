@@ -7,8 +7,8 @@ import signal
 import sys
 import time
 
-from ricochet.bus import DEFAULT_SPEC, BusSpecError, open_bus
-from ricochet.protocol import PHASES, decode
+from ricochet.can.bus import DEFAULT_SPEC, BusSpecError, open_bus
+from ricochet.can.protocol import PHASES, decode
 
 FAULTS = ("NONE", "MISSED_CATCH", "NO_PLAN", "SENSOR", "SATURATION", "OVERRUN")
 

@@ -11,8 +11,8 @@ import sys
 import time
 import zlib
 
-from ricochet.bus import DEFAULT_SPEC, BusSpecError, open_bus
-from ricochet.protocol import CommandRefused, PlanRejected, ProtocolError, Robot
+from ricochet.can.bus import DEFAULT_SPEC, BusSpecError, open_bus
+from ricochet.can.protocol import CommandRefused, PlanRejected, ProtocolError, Robot
 
 
 def add_arguments(p):
@@ -66,7 +66,7 @@ def run(args):
     want_crc = zlib.crc32(blob[:-4]) & 0xFFFFFFFF
     out.update(plan_id=want_id, crc=want_crc, bytes=len(blob))
     try:
-        from ricochet.protocol import robot_filters
+        from ricochet.can.protocol import robot_filters
         bus = open_bus(args.bus, can_filters=robot_filters(args.node))   # only the robot's frames queue up
     except (BusSpecError, ValueError) as e:
         print(f"ricochet send-plan: {e}", file=sys.stderr)
@@ -78,7 +78,7 @@ def run(args):
     try:
         kiso = None
         if args.kernel_isotp:
-            from ricochet.bus import parse
+            from ricochet.can.bus import parse
             spec = parse(args.bus)
             if spec.interface != "socketcan":
                 raise ProtocolError("--kernel-isotp needs a socketcan bus")

@@ -23,7 +23,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from ricochet import bus as busmod
+from ricochet.can import bus as busmod
 from ricochet import sil
 
 DEFAULT_COURSE = sil.COURSES / "default.json"
@@ -197,7 +197,7 @@ class Follower:
 
     def step(self):
         """One look at the robot: download or arm the next plan when its moment has come."""
-        from ricochet.protocol import CommandRefused, PlanRejected, ProtocolError
+        from ricochet.can.protocol import CommandRefused, PlanRejected, ProtocolError
         if self.failure:
             return
         n = len(self.blobs)
@@ -274,7 +274,7 @@ def _stop(proc, sig=signal.SIGTERM, wait=5.0):
 
 def fly(course, blobs, flown_bars, out, args, progress):
     """Starts the SIL on the bus for the flyable bars, follows and commands it; returns a dict of what happened."""
-    from ricochet import protocol
+    from ricochet.can import protocol
     protocol.database()   # load the DBC before the simulated clock starts
     flown = sil.Course(course.name, flown_bars)
     cpath = out / "course.json"

@@ -654,8 +654,8 @@ def _turns(th10, th1f):
     return max(0, int(math.floor((th1f - th10) / (2 * math.pi))))
 
 
-# ---- the plan container (docs/plan-container.md; the encoder is ricochet.container) ----
+# ---- the plan container (docs/plan-container.md; the encoder is ricochet.can.container) ----
 def encode_container(fields, plan_id=1, robot=None):
     """The plan container bytes for a plan's fields, flagged as the C1 flight profile."""
-    from ricochet import container
+    from ricochet.can import container
     return container.encode(dict(fields, plan_id=plan_id, flags=container.FLAG_C1), robot=robot)

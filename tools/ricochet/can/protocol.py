@@ -10,7 +10,7 @@ import threading
 import time
 from pathlib import Path
 
-DBC_FILE = Path(__file__).resolve().parents[2] / "firmware" / "config" / "ricochet.dbc"
+DBC_FILE = Path(__file__).resolve().parents[3] / "firmware" / "config" / "ricochet.dbc"
 NODE_MAX = 15
 OPCODES = {"ARM": 1, "ABORT": 2, "PING": 3, "GET_PLAN": 4}
 PHASES = ("HANG", "PUMP", "TAKEOFF", "FLIGHT", "CATCH", "SWING", "FAULT")

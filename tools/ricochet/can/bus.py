@@ -60,7 +60,7 @@ def parse(spec):
 
 def open_bus(spec, deep_queue=False, **extra):
     """A python-can Bus for the spec string. deep_queue: on SocketCAN, an 8 MiB receive queue for a watcher that
-    must not lose frames while it stalls (the monitor); a commander filters instead (ricochet.protocol)."""
+    must not lose frames while it stalls (the monitor); a commander filters instead (ricochet.can.protocol)."""
     import can
     # python-can's socketcand client logs a warning each time a TCP read splits a frame line; that is normal
     # stream reassembly, not a fault, so keep it out of the terminal.

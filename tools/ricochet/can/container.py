@@ -191,7 +191,7 @@ def golden(robot=None):
     p = ncp.plan(g["d"], g["h"], robot=robot)
     buf = encode(fields_from_plan(p, g["plan_id"], g["n_takeoff"], g["n_flight"]), robot)
     doc = {"_doc": "Golden plan container v1 (docs/plan-container.md): plan_v1.bin decoded field by field. Written "
-                   "by `python -m ricochet.container --golden tests/golden` from a default-mode plan "
+                   "by `python -m ricochet.can.container --golden tests/golden` from a default-mode plan "
                    f"(d = {g['d']} m, h = {g['h']} m, TABLE I robot). Floats are the stored float32 values.",
            **decode(buf, robot)}
     json.dumps(doc)  # must serialise
