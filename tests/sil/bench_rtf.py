@@ -13,7 +13,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
-from ricochet import sil  # noqa: E402
+from ricochet.sim import sil  # noqa: E402
 
 CASES = [(2.5, -0.5), (5.0, 0.0), (8.0, 0.5)]
 REPEATS = 5

@@ -8,7 +8,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 
-from ricochet import sil  # noqa: E402
+from ricochet.sim import sil  # noqa: E402
 from ricochet.params import load  # noqa: E402
 
 TOL_MM = 20.0   # the catch tolerance (docs/sil.md)

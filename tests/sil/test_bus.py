@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ricochet import sil
+from ricochet.sim import sil
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from ricochet import sil
+from ricochet.sim import sil
 
 DATA = Path(__file__).parent / "data"
 REPO = Path(__file__).resolve().parents[2]

@@ -68,7 +68,7 @@ def test_leap_caught_and_settled(flown, case):
 
 def test_course_of_three_leaps_flown_continuously(sil_bin, planned):
     """sil/courses/short.json with one plan per leap: each armed in the swing after the previous catch."""
-    from ricochet import sil
+    from ricochet.sim import sil
     course = sil.load_course(sil.COURSES / "short.json")
     plans = [planned(round(d, 6), round(h, 6), plan_id=i + 1) for i, (d, h) in enumerate(course.gaps())]
     r = sil.run(plans=plans, course=sil.COURSES / "short.json", duration=200)

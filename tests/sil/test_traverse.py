@@ -11,7 +11,7 @@ from PIL import Image
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 
-from ricochet import sil  # noqa: E402
+from ricochet.sim import sil  # noqa: E402
 
 # three leaps that catch in the SIL today (level, up, down); the default course's longer leaps are the demo's
 CATCHING = [(0.0, 0.0), (2.5, 0.0), (5.5, 0.5), (9.5, 0.0)]

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from ricochet import sil
+from ricochet.sim import sil
 
 FRAME_MS = 40                   # 25 frames a second
 STEPS = {"TAKEOFF": 0.04, "FLIGHT": 0.02, "CATCH": 0.02}   # s of simulation per frame: take-off at real speed,

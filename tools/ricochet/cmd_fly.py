@@ -6,7 +6,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ricochet import sil
+from ricochet.sim import sil
 from ricochet.params import ParamError, load
 from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
 

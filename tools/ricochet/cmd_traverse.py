@@ -24,7 +24,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from ricochet.can import bus as busmod
-from ricochet import sil
+from ricochet.sim import sil
 
 DEFAULT_COURSE = sil.COURSES / "default.json"
 # Pacing of the SIL on the bus (simulated seconds per wall second). The robot's protocol clocks run on its own time

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ricochet import sil
+from ricochet.sim import sil
 from ricochet.params import load
 
 FILES = ("summary.json", "summary.md", "course.png", "states.png", "energy_torque.png", "traverse.gif",

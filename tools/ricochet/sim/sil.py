@@ -10,7 +10,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SIL_BIN = Path(os.environ.get("RICOCHET_SIL", REPO / "build" / "bin" / "ricochet-sil"))
 COURSES = REPO / "sil" / "courses"
 
