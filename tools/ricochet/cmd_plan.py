@@ -53,7 +53,7 @@ def run(args):
             v = d[k]
             print(f"  {k:9s} = {v:.6g}" if isinstance(v, float) else f"  {k:9s} = {v}")
     if args.plot:
-        from ricochet import plots
+        from ricochet.report import plots
         try:
             files = plots.write_all(p, args.plot, robot)
         except OSError as e:

@@ -8,9 +8,9 @@ write a report (docs/demo.md).
 3. Follows the robot's telemetry. Plan i is downloaded (ISO-TP) once plan i - 1 is armed and the robot is in a
    phase that accepts a download (the firmware keeps the armed plan in the other slot), and armed when the robot
    has caught bar i and swung --dwell s on it: each landing swing is the next take-off, without coming to rest.
-4. When the SIL ends (course done, a miss, a fault) writes the report (ricochet.report) and prints where it is and
-   the one-line result. Exit status: 0 every leap of the course caught; 1 a leap not planned, refused, missed or
-   not flown; 2 bad arguments or course; 5 the bus or the SIL failed.
+4. When the SIL ends (course done, a miss, a fault) writes the report (ricochet.report.traverse) and prints where it
+   is and the one-line result. Exit status: 0 every leap of the course caught; 1 a leap not planned, refused, missed
+   or not flown; 2 bad arguments or course; 5 the bus or the SIL failed.
 """
 import math
 import os
@@ -352,7 +352,7 @@ def fly(course, blobs, flown_bars, out, args, progress):
 
 
 def run(args):
-    from ricochet import report
+    from ricochet.report import traverse as report
     t_start = time.monotonic()
     try:
         course = sil.load_course(args.course)

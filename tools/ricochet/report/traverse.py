@@ -1,6 +1,6 @@
 """The report folder of a traverse (docs/demo.md): the per-leap summary (JSON and markdown), PNG figures (the course
 with the robot drawn along its path as in the paper's Fig. 7; the state variables against time as in Fig. 8;
-energy and torque), the animated GIF (ricochet.animate), beside the SIL's CSV log and summary and the CAN log
+energy and torque), the animated GIF (ricochet.report.animate), beside the SIL's CSV log and summary and the CAN log
 that the traverse wrote there. Everything is computed from those files and the plans: nothing is assumed."""
 import json
 import math
@@ -352,7 +352,7 @@ def write(out, course, plans, plan_failure, res, animation=True):
         fig_states(out / "states.png", rows, log)
         fig_energy_torque(out / "energy_torque.png", rows, log, robot)
         if animation:
-            from ricochet import animate
+            from ricochet.report import animate
             animate.write_gif(out / "traverse.gif", course, log, robot, n_leaps=len(rows))
     else:
         fig_course(out / "course.png", course, rows, None, robot)
