@@ -1,4 +1,4 @@
-"""The `ricochet` command: a thin argument layer; each sub-command lives in ricochet/cmd_<name>.py and
+"""The `ricochet` command: a thin argument layer; each sub-command lives in ricochet/cli/<name>.py and
 exposes add_arguments(parser) and run(args) -> exit status. Only the chosen sub-command's module is imported,
 so one command's dependencies never slow down or break another."""
 import argparse
@@ -7,12 +7,12 @@ import sys
 
 # name -> (module, one-line help)
 COMMANDS = {
-    "plan": ("cmd_plan", "compute an NCP free-flight plan for a gap (d, h)"),
-    "takeoff": ("cmd_takeoff", "plan a take-off the firmware can reach and write the plan container"),
-    "fly": ("cmd_fly", "plan one leap and fly it in the SIL"),
-    "send-plan": ("cmd_send_plan", "plan, download over CAN, wait for the acknowledgement, arm"),
-    "monitor": ("cmd_monitor", "watch the robot's status and telemetry on a CAN bus"),
-    "traverse": ("cmd_traverse", "fly a course of bars, leap after leap, and write a report"),
+    "plan": ("cli.plan", "compute an NCP free-flight plan for a gap (d, h)"),
+    "takeoff": ("cli.takeoff", "plan a take-off the firmware can reach and write the plan container"),
+    "fly": ("cli.fly", "plan one leap and fly it in the SIL"),
+    "send-plan": ("cli.send_plan", "plan, download over CAN, wait for the acknowledgement, arm"),
+    "monitor": ("cli.monitor", "watch the robot's status and telemetry on a CAN bus"),
+    "traverse": ("cli.traverse", "fly a course of bars, leap after leap, and write a report"),
 }
 
 
@@ -28,6 +28,3 @@ def main(argv=None):
     args = ap.parse_args(argv)
     return importlib.import_module(f"ricochet.{COMMANDS[args.command][0]}").run(args)
 
-
-if __name__ == "__main__":
-    sys.exit(main())

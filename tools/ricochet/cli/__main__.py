@@ -1,0 +1,3 @@
+import sys
+from ricochet.cli import main
+sys.exit(main())
