@@ -55,7 +55,7 @@ test: deps venv
 bench: deps venv
 	@rm -f $(BUILD)/bench/*.md
 	@$(MAKE) --no-print-directory $(BENCH_TARGETS)
-	$(PY) -m ricochet.bench_report docs/BENCHMARKS.md $(BUILD)/bench
+	$(PY) -m ricochet.bench.report docs/BENCHMARKS.md $(BUILD)/bench
 
 clean:
 	rm -rf $(BUILD)

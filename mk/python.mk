@@ -9,4 +9,4 @@ test-python: venv
 
 bench-planner: venv
 	@mkdir -p $(BUILD)/bench
-	$(PY) -m ricochet.bench_planner $(BUILD)/bench/planner.md
+	$(PY) -m ricochet.bench.planner $(BUILD)/bench/planner.md

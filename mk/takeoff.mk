@@ -5,4 +5,4 @@ BENCH_TARGETS += bench-takeoff
 
 bench-takeoff: venv
 	@mkdir -p $(BUILD)/bench
-	$(PY) -m ricochet.bench_takeoff $(BUILD)/bench/takeoff.md
+	$(PY) -m ricochet.bench.takeoff $(BUILD)/bench/takeoff.md

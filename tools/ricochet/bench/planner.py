@@ -15,7 +15,7 @@ import numpy as np
 from ricochet.plan import ncp
 from ricochet.params import load
 
-CMD = "make bench-planner  (= .venv/bin/python -m ricochet.bench_planner build/bench/planner.md)"
+CMD = "make bench-planner  (= .venv/bin/python -m ricochet.bench.planner build/bench/planner.md)"
 
 
 def time_mode(robot, mode, courses):

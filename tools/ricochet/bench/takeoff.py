@@ -13,7 +13,7 @@ from ricochet.params import load
 from ricochet.plan.takeoff import InfeasibleCourse, plan_takeoff
 
 GRID = [(d, h) for d in (2.5, 3, 4, 5, 6, 7, 8) for h in (-0.5, 0.0, 0.5)]
-CMD = "make bench-takeoff  (.venv/bin/python -m ricochet.bench_takeoff build/bench/takeoff.md)"
+CMD = "make bench-takeoff  (.venv/bin/python -m ricochet.bench.takeoff build/bench/takeoff.md)"
 
 
 def row(robot, d, h):
