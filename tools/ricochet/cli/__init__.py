@@ -13,6 +13,7 @@ COMMANDS = {
     "send-plan": ("cli.send_plan", "plan, download over CAN, wait for the acknowledgement, arm"),
     "monitor": ("cli.monitor", "watch the robot's status and telemetry on a CAN bus"),
     "traverse": ("cli.traverse", "fly a course of bars, leap after leap, and write a report"),
+    "robust": ("cli.robust", "a seeded robustness campaign: many leaps on robots that differ from robot.json"),
 }
 
 

@@ -97,9 +97,10 @@ class SilRun:
 
 def run(plans=(), course=None, log=None, summary=None, bus=None, catch_tol=None, noise=None, latency=None,
         seed=None, settle=None, dwell=None, duration=None, until_phase=None, substeps=None, log_every=None,
-        realtime=None, start=None, extra=(), timeout=600, binary=None):
+        realtime=None, start=None, plant=None, extra=(), timeout=600, binary=None):
     """Runs the harness to completion and returns a SilRun. plans: plan container files, one per leap in course
-    order; course: a course file path (or a Course, written to a temporary file)."""
+    order; course: a course file path (or a Course, written to a temporary file); plant: a plant file (the robot
+    simulated, docs/robustness.md)."""
     binary = Path(binary or SIL_BIN)
     if not binary.exists():
         raise SilError(f"{binary} is not built: run `make sil`")
@@ -115,7 +116,7 @@ def run(plans=(), course=None, log=None, summary=None, bus=None, catch_tol=None,
         opt = {"--course": course, "--log": log, "--bus": bus, "--catch-tol": catch_tol, "--noise": noise,
                "--latency": latency, "--seed": seed, "--settle": settle, "--dwell": dwell, "--duration": duration,
                "--until-phase": until_phase, "--substeps": substeps, "--log-every": log_every,
-               "--realtime": realtime, "--start": start}
+               "--realtime": realtime, "--start": start, "--plant": plant}
         for k, v in opt.items():
             if v is not None:
                 cmd += [k, str(v)]
