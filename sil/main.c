@@ -230,7 +230,20 @@ typedef struct {
     const char *rejected, *stop_reason;
     int phase, fault, holding_bar;
     double sim_t, wall_s, cpu_s;
+    const rc_behaviour_t *beh;   /* what the firmware found out about the robot */
 } summary_in_t;
+
+/* The firmware's own findings, beside the plant's truth: each gripper's closing time (0: not measured) and the
+ * IMU's angle offset. */
+static json_t *estimates_json(const rc_behaviour_t *b)
+{
+    json_t *o = json_object();
+    json_object_set_new(o, "jaw_time_a_s", json_real(b->jaw_time[0]));
+    json_object_set_new(o, "jaw_time_b_s", json_real(b->jaw_time[1]));
+    json_object_set_new(o, "imu_bias_rad", json_real(b->imu_bias));
+    json_object_set_new(o, "imu_calibrated", json_boolean(b->bias_done));
+    return o;
+}
 
 static void write_summary(const summary_in_t *s)
 {
@@ -257,6 +270,7 @@ static void write_summary(const summary_in_t *s)
     json_object_set_new(o, "latency_s", json_real(s->o->sens.latency_s));
     json_object_set_new(o, "plant_file", s->o->plant ? json_string(s->o->plant) : json_null());
     json_object_set_new(o, "plant", plant_json(&s->o->rob, &s->o->sens));
+    json_object_set_new(o, "firmware_estimates", estimates_json(s->beh));
     json_object_set_new(o, "rejected", s->rejected ? json_string(s->rejected) : json_null());
     json_object_set_new(o, "leaps", leaps);
     json_object_set_new(o, "leaps_attempted", json_integer(attempted));
@@ -510,7 +524,7 @@ int main(int argc, char **argv)
     summary_in_t si = { .o = &o, .course = &course, .leaps = &leaps, .rejected = rejected, .stop_reason = stop,
                         .phase = rc_fw_phase(&fw), .fault = rc_fw_fault(&fw),
                         .holding_bar = holding >= 0 ? plant.hold_bar[holding] : -1, .sim_t = k * o.period,
-                        .wall_s = wall, .cpu_s = cpu };
+                        .wall_s = wall, .cpu_s = cpu, .beh = &fw.beh };
     write_summary(&si);
     if (!o.quiet)
         printf("%d/%d leaps caught; %s at t = %.3f s (%s); %.0fx real time\n", sil_leaps_caught(&leaps), leaps.n,

@@ -104,6 +104,7 @@ void rc_hal_read(rc_inputs_t *in)
 
     memset(in, 0, sizeof *in);
     in->t = (float)((double)hal.tick * hal.period);
+    in->sample_age = (float)hal.o.latency_s;   /* what a real port knows about its own sensors */
     in->phi_a = (float)d.phi_a;
     in->dphi_a = (float)d.dphi_a;
     in->q = (float)d.q;

@@ -13,6 +13,7 @@
 #define CATCH_TOL_MAX 0.2f    /* m: closing farther than this from the bar misses it */
 #define SAT_TIME_MAX 5.0f     /* s */
 #define GRIP_LEAD_MAX 0.1f    /* s: a gripper slower than this cannot catch a bar passing at several m/s */
+#define IMU_CAL_MAX 5.0f      /* s */
 #define CAN_NODE_MAX 15u
 
 void rc_config_default(rc_config_t *cfg)
@@ -21,12 +22,14 @@ void rc_config_default(rc_config_t *cfg)
     cfg->catch_tol = 0.02f;
     cfg->sat_time_max = 0.2f;
     cfg->grip_lead = (float)RC_ROBOT_GRIP_CLOSE_S;
+    cfg->imu_cal = 0.3f;
     cfg->can_node = 0u;
 }
 
 static rc_result_t config_check(const rc_config_t *c)
 {
-    if (!isfinite(c->period) || !isfinite(c->catch_tol) || !isfinite(c->sat_time_max) || !isfinite(c->grip_lead))
+    if (!isfinite(c->period) || !isfinite(c->catch_tol) || !isfinite(c->sat_time_max) || !isfinite(c->grip_lead)
+        || !isfinite(c->imu_cal))
         return RC_ERR_NAN;
     if (!(c->period >= PERIOD_MIN && c->period <= PERIOD_MAX))
         return RC_ERR_RANGE;
@@ -35,6 +38,8 @@ static rc_result_t config_check(const rc_config_t *c)
     if (!(c->sat_time_max > 0.0f && c->sat_time_max <= SAT_TIME_MAX))
         return RC_ERR_RANGE;
     if (!(c->grip_lead >= 0.0f && c->grip_lead <= GRIP_LEAD_MAX))
+        return RC_ERR_RANGE;
+    if (!(c->imu_cal >= 0.0f && c->imu_cal <= IMU_CAL_MAX))
         return RC_ERR_RANGE;
     if (c->can_node > CAN_NODE_MAX)
         return RC_ERR_RANGE;
@@ -53,6 +58,7 @@ rc_result_t rc_fw_init(rc_fw_t *fw, const rc_config_t *cfg)
     fw->tel = (rc_telemetry_t){0};
     rc_phase_init(&fw->beh, cfg->period, cfg->catch_tol, cfg->sat_time_max);
     fw->beh.grip_lead = cfg->grip_lead;
+    fw->beh.imu_cal = cfg->imu_cal;
     rc_proto_init(&fw->proto, cfg->can_node);
     return RC_OK;
 }

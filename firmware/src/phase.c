@@ -9,6 +9,7 @@
  * closed; in the air: both grippers closed, a fixed posture; bad sensors: no torque). */
 #include <math.h>
 #include "ricochet/firmware.h"
+#include "ricochet/fmath.h"
 #include "robot_params.h"
 
 #define PI_F 3.14159265358979f
@@ -25,6 +26,10 @@
 #define ANGLE_ABSURD 1e4f    /* rad: no IMU reports this, even unwrapped */
 #define LAND_OUT_FRAC 0.9f   /* the landing law hands over to the swing below this fraction of e_wrap */
 #define LAND_TIME_MAX 8.0f   /* s: a landing still above that after this long means the torque is not acting */
+#define STILL_RATE 0.05f     /* rad/s: hanging still enough to calibrate the IMU (both rates below) */
+#define CAL_GIVE_UP 3.0f     /* s in HANG past imu_cal without a still stretch: fly uncalibrated */
+#define JAW_TEST_MAX 0.2f    /* s: a jaw test with no closed feedback by then has failed */
+#define AGE_MAX 0.05f        /* s: a sample older than this is not predicted forward (sensors_sane flags it) */
 
 static const float TAU_MAX = (float)RC_ROBOT_TAU_MAX;
 
@@ -40,6 +45,7 @@ void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_t
     b->period = period;
     b->catch_tol = catch_tol;
     b->sat_time_max = sat_time_max;
+    b->jaw_t_cmd = -1.0f;
     rc_model_init(&b->model[RC_GRIP_A], false);
     rc_model_init(&b->model[RC_GRIP_B], true);
     b->holding = RC_GRIP_A;
@@ -148,6 +154,8 @@ static bool sensors_sane(const rc_inputs_t *in)
 {
     if (!in->sensors_ok)
         return false;
+    if (!(in->sample_age >= 0.0f && in->sample_age <= AGE_MAX)) /* stale (or NaN): not this tick's robot */
+        return false;
     const float v[4] = {in->phi_a, in->dphi_a, in->q, in->dq};
     for (int i = 0; i < 4; i++)
         if (!isfinite(v[i]))
@@ -163,10 +171,22 @@ static bool sensors_sane(const rc_inputs_t *in)
 static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
 {
     rc_joint_t j;
+    const float phi_a = in->phi_a - b->imu_bias;
     if (b->holding == RC_GRIP_A) {
-        j.th1 = in->phi_a; j.th2 = in->q; j.dth1 = in->dphi_a; j.dth2 = in->dq;
+        j.th1 = phi_a; j.th2 = in->q; j.dth1 = in->dphi_a; j.dth2 = in->dq;
     } else {
-        j.th1 = in->phi_a + in->q + PI_F; j.th2 = -in->q; j.dth1 = in->dphi_a + in->dq; j.dth2 = -in->dq;
+        j.th1 = phi_a + in->q + PI_F; j.th2 = -in->q; j.dth1 = in->dphi_a + in->dq; j.dth2 = -in->dq;
+    }
+    /* the sample is sample_age old: predict it to this tick with the model and the torque in force */
+    const float age = in->sample_age;
+    if (age > 0.0f && age < AGE_MAX) {
+        const rc_dyn_t *d = b->air ? &b->model[b->holding].fly : &b->model[b->holding].hang;
+        float a1, a2;
+        rc_dyn_accel(d, &j, b->tau, &a1, &a2);
+        j.th1 += (j.dth1 + 0.5f * a1 * age) * age;
+        j.th2 += (j.dth2 + 0.5f * a2 * age) * age;
+        j.dth1 += a1 * age;
+        j.dth2 += a2 * age;
     }
     if (b->air) /* continuous through somersaults */
         j.th1 = b->th1_prev + rc_wrap_pi(j.th1 - b->th1_prev);
@@ -174,6 +194,62 @@ static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
         j.th1 = rc_wrap_pi(j.th1);
     b->th1_prev = j.th1;
     b->js = j;
+}
+
+/* Hanging still before the first leap: the mean of theta1 minus where gravity puts it (the CoM below the bar)
+ * is the IMU's offset. Any motion restarts the stretch. */
+static void calibrate_imu(rc_behaviour_t *b, const rc_inputs_t *in)
+{
+    if (b->bias_done || b->imu_cal <= 0.0f) {
+        b->bias_done = true;
+        return;
+    }
+    const rc_model_t *m = &b->model[b->holding];
+    const bool still = fabsf(b->js.dth1) < STILL_RATE && fabsf(b->js.dth2) < STILL_RATE;
+    if (!still) {
+        b->bias_sum = 0.0f;
+        b->bias_n = 0;
+        b->t_still = b->t;
+    } else {
+        float s2, c2;
+        rc_sincosf(b->js.th2, &s2, &c2);
+        const float eq = -rc_atanf(m->Q * s2 / (m->P + m->Q * c2));   /* P > Q: the denominator stays > 0 */
+        b->bias_sum += rc_wrap_pi(b->js.th1 - eq);
+        b->bias_n++;
+        if (b->t - b->t_still >= b->imu_cal && b->bias_n > 0) {
+            b->imu_bias += b->bias_sum / (float)b->bias_n;
+            b->bias_done = true;
+            to_model(b, in);
+        }
+    }
+    if (!b->bias_done && b->t - b->t_phase > b->imu_cal + CAL_GIVE_UP)
+        b->bias_done = true; /* never still: fly on the uncalibrated IMU */
+}
+
+/* Closes the free gripper once while pumping and times the closed feedback: that gripper's own closing time,
+ * the lead its catch command gets. Returns the free gripper's command. */
+static bool jaw_test(rc_behaviour_t *b, const rc_inputs_t *in, int free_grip)
+{
+    if (b->grip_lead <= 0.0f || b->jaw_time[free_grip] != 0.0f)
+        return false;
+    if (b->jaw_t_cmd < 0.0f) {
+        if (in->grip_closed[free_grip])
+            return false;   /* wait for the jaws to be open */
+        b->jaw_t_cmd = b->t;
+        return true;
+    }
+    if (in->grip_closed[free_grip]) {
+        /* closed within the last period: the command went out jaw_time before that on average */
+        b->jaw_time[free_grip] = b->t - b->jaw_t_cmd;
+        b->jaw_t_cmd = -1.0f;
+        return false;
+    }
+    if (b->t - b->jaw_t_cmd > JAW_TEST_MAX) {
+        b->jaw_time[free_grip] = -1.0f;
+        b->jaw_t_cmd = -1.0f;
+        return false;
+    }
+    return true;
 }
 
 static float blend_offset(const rc_behaviour_t *b, float *doff, float *ddoff)
@@ -329,6 +405,8 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
     switch (b->phase) {
     case RC_PHASE_HANG:
     case RC_PHASE_SWING:
+        if (b->phase == RC_PHASE_HANG && sane)
+            calibrate_imu(b, in);
         land_update(b);
         if (b->landing && b->phase == RC_PHASE_HANG) /* pushed into a big swing while hanging */
             enter(b, RC_PHASE_SWING);
@@ -339,6 +417,8 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             b->checked_crc = plan->crc;
         } else if (plan != NULL && b->checked_ok && (b->landing || b->t - b->t_land < 2.0f * LAND_TB)) {
             /* a good plan armed during a landing starts once it and its handover blend are over */
+        } else if (plan != NULL && b->checked_ok && !b->bias_done) {
+            /* hanging still first: the IMU's offset is calibrated before the first leap */
         } else if (plan != NULL) {
             b->checked_id = 0u;
             if (!b->checked_ok) {
@@ -364,6 +444,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             break;
         }
         tau = swing_torque(b, b->leap.e_pump, b->e_cap);
+        grip_free = jaw_test(b, in, free_grip);
         if (b->pump.back_extreme && b->pump.at_target) {
             float phi, dphi, ddphi;
             rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
@@ -437,8 +518,9 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             /* jaws that take grip_lead to close get the command that long before the predicted catch time;
              * instant jaws close on the measured tip distance, or at the predicted catch time at the latest */
             b->flight.dist_prev = dist;
+            const float lead = b->jaw_time[free_grip] > 0.0f ? b->jaw_time[free_grip] : b->grip_lead;
             const bool near = b->grip_lead <= 0.0f && dist < CLOSE_FRAC * b->catch_tol;
-            if (near || tf + b->grip_lead >= b->flight.T)
+            if (near || tf + lead >= b->flight.T)
                 enter(b, RC_PHASE_CATCH);
         }
         if (b->phase == RC_PHASE_CATCH) {

@@ -43,7 +43,10 @@ typedef struct rc_config_s {
     float catch_tol;       /* m: tip-to-bar distance at which to close the open gripper */
     float sat_time_max;    /* s: torque saturated longer than this -> RC_FAULT_SATURATION */
     float grip_lead;       /* s: the jaws' closing time; the close goes out this long before the predicted catch
-                            * (default robot.json grip_close_s; 0 = instant jaws: close on the tip distance) */
+                            * (default robot.json grip_close_s; 0 = instant jaws: close on the tip distance).
+                            * With real jaws the firmware measures each gripper's own time once and uses that */
+    float imu_cal;         /* s: hang still this long before the first leap to calibrate the IMU's angle offset
+                            * (default 0.3; 0 = no calibration) */
     uint32_t can_node;     /* CAN node id (0..15), selects the frame ids, see the DBC */
 } rc_config_t;
 

@@ -32,6 +32,8 @@ typedef struct {
 
 typedef struct {
     float t;                  /* time of this tick, s (the port's clock; the firmware never reads one) */
+    float sample_age;         /* s: how long before t the port sampled the sensors (0 when it does not know);
+                               * the firmware predicts the state forward by it */
     float phi_a, dphi_a;      /* IMU: absolute angle and rate of link a */
     float q, dq;              /* shoulder encoder: angle and rate */
     bool grip_closed[2];      /* gripper a/b feedback: jaws closed */

@@ -1,0 +1,50 @@
+"""Issue 12, the firmware finds out the robot it has: each gripper's closing time, measured by closing the free
+gripper once while pumping, the IMU's angle offset, calibrated hanging still before the first leap, and the
+sample age the port reports, predicted away. Through the real path: the SIL binary with plant files."""
+import json
+import subprocess
+
+import pytest
+
+from ricochet.params import PARAMS_FILE
+
+BELIEF = json.loads(open(PARAMS_FILE).read())
+
+
+def fly(sil_bin, plan, tmp_path, **plant):
+    p = tmp_path / "plant.json"
+    p.write_text(json.dumps(dict(BELIEF, **plant)))
+    s = tmp_path / "s.json"
+    subprocess.run([str(sil_bin), "--plan", str(plan), "--plant", str(p), "--summary", str(s), "--duration", "45",
+                    "--seed", "4", "--quiet"], capture_output=True, text=True, timeout=300)
+    return json.loads(s.read_text())
+
+
+@pytest.mark.parametrize("close_s", [0.012, 0.0172, 0.018])
+def test_the_free_grippers_closing_time_is_measured_and_used(sil_bin, planned, tmp_path, close_s):
+    s = fly(sil_bin, planned(6.0, 0.0), tmp_path, grip_close_s=close_s)
+    est = s["firmware_estimates"]["jaw_time_b_s"]
+    # the closed feedback comes at the first tick after the jaws close: within one period above the truth
+    assert close_s - 1e-6 <= est <= close_s + s["period_s"] + 1e-6, est
+    leap = s["leaps"][0]
+    assert leap["caught"] and leap["stable"], leap["outcome"]
+
+
+@pytest.mark.parametrize("bias", [-0.005, 0.004])
+def test_the_imu_offset_is_calibrated_hanging_still(sil_bin, planned, tmp_path, bias):
+    s = fly(sil_bin, planned(6.0, 0.0), tmp_path, imu_bias_rad=bias)
+    e = s["firmware_estimates"]
+    assert e["imu_calibrated"] and abs(e["imu_bias_rad"] - bias) < 2e-4, e   # the swing law moves it a hair
+    assert s["leaps"][0]["caught"] and s["leaps"][0]["stable"], s["leaps"][0]["outcome"]
+    # under 2 mrad of noise per sample the 0.3 s of hanging still average it to well under a milliradian
+    s = fly(sil_bin, planned(6.0, 0.0), tmp_path, imu_bias_rad=bias, imu_noise_rad=0.002)
+    e = s["firmware_estimates"]
+    assert e["imu_calibrated"] and abs(e["imu_bias_rad"] - bias) < 5e-4, e
+
+
+@pytest.mark.parametrize("age", [0.001, 0.0015, 0.002])
+def test_a_late_sample_is_predicted_to_the_tick(sil_bin, planned, tmp_path, age):
+    for d, h in ((6.0, 0.0), (8.0, -0.5)):
+        s = fly(sil_bin, planned(d, h), tmp_path, latency_s=age)
+        leap = s["leaps"][0]
+        assert leap["caught"] and leap["stable"], (d, h, age, leap["outcome"], leap["miss_mm"])
