@@ -46,6 +46,7 @@ void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_t
     b->catch_tol = catch_tol;
     b->sat_time_max = sat_time_max;
     b->jaw_t_cmd = -1.0f;
+    rc_est_init(&b->est);
     rc_model_init(&b->model[RC_GRIP_A], false);
     rc_model_init(&b->model[RC_GRIP_B], true);
     b->holding = RC_GRIP_A;
@@ -167,26 +168,15 @@ static bool sensors_sane(const rc_inputs_t *in)
     return true;
 }
 
-/* Sensors -> the model frame of the holding (or releasing) gripper (hal.h). */
-static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
+/* The estimate (sensor frame) -> the model frame of the holding (or releasing) gripper (hal.h). */
+static void js_from_est(rc_behaviour_t *b)
 {
+    const float phi_a = b->est.ch[0].ang, dphi_a = b->est.ch[0].rate, q = b->est.ch[1].ang, dq = b->est.ch[1].rate;
     rc_joint_t j;
-    const float phi_a = in->phi_a - b->imu_bias;
     if (b->holding == RC_GRIP_A) {
-        j.th1 = phi_a; j.th2 = in->q; j.dth1 = in->dphi_a; j.dth2 = in->dq;
+        j.th1 = phi_a; j.th2 = q; j.dth1 = dphi_a; j.dth2 = dq;
     } else {
-        j.th1 = phi_a + in->q + PI_F; j.th2 = -in->q; j.dth1 = in->dphi_a + in->dq; j.dth2 = -in->dq;
-    }
-    /* the sample is sample_age old: predict it to this tick with the model and the torque in force */
-    const float age = in->sample_age;
-    if (age > 0.0f && age < AGE_MAX) {
-        const rc_dyn_t *d = b->air ? &b->model[b->holding].fly : &b->model[b->holding].hang;
-        float a1, a2;
-        rc_dyn_accel(d, &j, b->tau, &a1, &a2);
-        j.th1 += (j.dth1 + 0.5f * a1 * age) * age;
-        j.th2 += (j.dth2 + 0.5f * a2 * age) * age;
-        j.dth1 += a1 * age;
-        j.dth2 += a2 * age;
+        j.th1 = phi_a + q + PI_F; j.th2 = -q; j.dth1 = dphi_a + dq; j.dth2 = -dq;
     }
     if (b->air) /* continuous through somersaults */
         j.th1 = b->th1_prev + rc_wrap_pi(j.th1 - b->th1_prev);
@@ -194,6 +184,36 @@ static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
         j.th1 = rc_wrap_pi(j.th1);
     b->th1_prev = j.th1;
     b->js = j;
+}
+
+static void sample_of(const rc_behaviour_t *b, const rc_inputs_t *in, float z[4])
+{
+    z[0] = in->phi_a - b->imu_bias;
+    z[1] = in->dphi_a;
+    z[2] = in->q;
+    z[3] = in->dq;
+}
+
+/* Sensors -> the estimate: predicted with the model's accelerations for the torque in force (hanging, or in
+ * flight), corrected with the sample, which the port says is sample_age old (estimate.h). */
+static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
+{
+    float z[4], acc[2] = {0.0f, 0.0f};
+    sample_of(b, in, z);
+    if (b->est.init) {
+        const rc_dyn_t *d = b->air ? &b->model[b->holding].fly : &b->model[b->holding].hang;
+        const float tc = b->tau > TAU_MAX ? TAU_MAX : (b->tau < -TAU_MAX ? -TAU_MAX : b->tau);
+        float a1, a2;
+        rc_dyn_accel(d, &b->js, tc, &a1, &a2);
+        if (b->holding == RC_GRIP_A) {
+            acc[0] = a1; acc[1] = a2;
+        } else {
+            acc[0] = a1 + a2; acc[1] = -a2;
+        }
+    }
+    const float age = in->sample_age > 0.0f && in->sample_age < AGE_MAX ? in->sample_age : 0.0f;
+    rc_est_step(&b->est, z, acc, age, b->period);
+    js_from_est(b);
 }
 
 /* Hanging still before the first leap: the mean of theta1 minus where gravity puts it (the CoM below the bar)
@@ -211,15 +231,23 @@ static void calibrate_imu(rc_behaviour_t *b, const rc_inputs_t *in)
         b->bias_n = 0;
         b->t_still = b->t;
     } else {
+        /* the raw samples, not the estimate: their noise averages out over the stretch, the estimate's would not
+         * (it is the noise already filtered, correlated over the whole stretch) */
+        float z[4];
+        sample_of(b, in, z);
+        const float th2 = b->holding == RC_GRIP_A ? z[2] : -z[2];
+        const float th1 = b->holding == RC_GRIP_A ? z[0] : z[0] + z[2] + PI_F;
         float s2, c2;
-        rc_sincosf(b->js.th2, &s2, &c2);
+        rc_sincosf(th2, &s2, &c2);
         const float eq = -rc_atanf(m->Q * s2 / (m->P + m->Q * c2));   /* P > Q: the denominator stays > 0 */
-        b->bias_sum += rc_wrap_pi(b->js.th1 - eq);
+        b->bias_sum += rc_wrap_pi(th1 - eq);
         b->bias_n++;
         if (b->t - b->t_still >= b->imu_cal && b->bias_n > 0) {
-            b->imu_bias += b->bias_sum / (float)b->bias_n;
+            const float off = b->bias_sum / (float)b->bias_n;
+            b->imu_bias += off;
+            b->est.ch[0].ang -= off;
             b->bias_done = true;
-            to_model(b, in);
+            js_from_est(b);
         }
     }
     if (!b->bias_done && b->t - b->t_phase > b->imu_cal + CAL_GIVE_UP)
@@ -363,7 +391,11 @@ static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
     b->air = false;
     b->leaps_done++;
     b->plan_id = 0u;
-    to_model(b, in);
+    /* the impact changed the rates at once: take them from the sample, not the flight's prediction */
+    float z[4];
+    sample_of(b, in, z);
+    rc_est_take_rates(&b->est, z);
+    js_from_est(b);
     b->energy = rc_model_energy(&b->model[b->holding], &b->js);
     /* enough energy to go over the top: the landing law; else hand over to the swing on the natural constraint
      * of the new bar through a C1 blend */
@@ -541,7 +573,12 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->air && in->grip_on_bar[free_grip]) { /* fell onto a bar: hold it, swing safely from it */
             b->holding = free_grip;
             b->air = false;
-            if (sane) to_model(b, in);
+            if (sane) { /* the impact's rates, as at a catch, in the new holding frame */
+                float z[4];
+                sample_of(b, in, z);
+                rc_est_take_rates(&b->est, z);
+                js_from_est(b);
+            }
             b->energy = rc_model_energy(&b->model[b->holding], &b->js);
             b->landing = false;
             land_update(b);

@@ -10,6 +10,7 @@
 #include "ricochet/telemetry.h"
 #include "ricochet/model.h"
 #include "ricochet/control.h"
+#include "ricochet/estimate.h"
 
 struct rc_config_s;
 
@@ -58,7 +59,8 @@ typedef struct {
     float correction, pred_miss;
     uint8_t leaps_done;
     float rate_f[2], acc_f[2], acc_p[2]; /* take-off rate observer (release state): rates, model accelerations now and a tick ago */
-    rc_joint_t js;            /* model-frame state of this tick */
+    rc_est_t est;             /* the state estimate, sensor frame (estimate.h) */
+    rc_joint_t js;            /* model-frame state of this tick, from the estimate */
     float energy;
     float tau;                /* model-frame torque command of this tick */
     /* landing: on a bar with enough energy to go over the top, the bounded energy-removing law (rc_land_torque)

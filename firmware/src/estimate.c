@@ -1,0 +1,66 @@
+/* estimate.c: per-channel observers with model feed-forward (estimate.h). */
+#include "ricochet/estimate.h"
+#include "ricochet/model.h"
+#include <math.h>
+
+#define JUMP_ANG 0.1f   /* rad: an angle innovation this large is a jump, not noise (IMU noise: mrad) */
+#define JUMP_RATE 3.0f  /* rad/s: likewise for a rate (a 14-bit encoder differenced at 1 kHz: < 0.4 rad/s) */
+
+/* Gains at their largest (clean sensors: the sample is nearly the state) and the noise levels at which they
+ * halve: each channel keeps a running mean of its squared innovations and scales its gains by
+ * 1 / (1 + mean / level), a steady-state Kalman gain's shape without the matrices. Clean samples (exact rates,
+ * a model a little off) keep the estimate on the sample; 2 mrad / 0.05 rad/s of IMU noise or a differenced
+ * 14-bit encoder turn the gains down to a few per cent, where the model's prediction carries the state. */
+static const rc_obs_chan_t DEFAULTS[2] = {
+    {0.0f, 0.0f, 0.1f, 0.002f, 0.3f, 0.0f, 0.0f},
+    {0.0f, 0.0f, 0.5f, 0.05f, 0.3f, 0.0f, 0.0f},
+};
+#define VA0 (5e-4f * 5e-4f)   /* rad^2: angle innovation variance at which the angle gains halve */
+#define VR0 (0.02f * 0.02f)   /* (rad/s)^2: the same for the rate gain */
+#define V_EMA 0.01f           /* weight of each new squared innovation (about 100 ticks) */
+
+void rc_est_init(rc_est_t *e)
+{
+    e->ch[0] = DEFAULTS[0];
+    e->ch[1] = DEFAULTS[1];
+    e->init = false;
+}
+
+void rc_est_take_rates(rc_est_t *e, const float z[4])
+{
+    e->ch[0].rate = z[1];
+    e->ch[1].rate = z[3];
+}
+
+void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, float dt)
+{
+    if (!e->init) {
+        for (int i = 0; i < 2; i++) {
+            e->ch[i].ang = z[2 * i] + z[2 * i + 1] * age;
+            e->ch[i].rate = z[2 * i + 1] + acc[i] * age;
+        }
+        e->init = true;
+        return;
+    }
+    for (int i = 0; i < 2; i++) {
+        rc_obs_chan_t *c = &e->ch[i];
+        c->ang += (c->rate + 0.5f * acc[i] * dt) * dt;
+        c->rate += acc[i] * dt;
+        /* what the sensor saw, age ago, according to the estimate */
+        const float ang_then = c->ang - (c->rate - 0.5f * acc[i] * age) * age;
+        const float rate_then = c->rate - acc[i] * age;
+        const float ea = rc_wrap_pi(z[2 * i] - ang_then), er = z[2 * i + 1] - rate_then;   /* an IMU may wrap */
+        if (fabsf(ea) > JUMP_ANG || fabsf(er) > JUMP_RATE) {
+            /* far beyond any sensor noise: the state jumped (an impact the phase machine did not see, a robot
+             * set down by hand); the sample is the best estimate */
+            c->ang = z[2 * i] + z[2 * i + 1] * age;
+            c->rate = z[2 * i + 1] + acc[i] * age;
+            continue;
+        }
+        c->va += V_EMA * (ea * ea - c->va);
+        c->vr += V_EMA * (er * er - c->vr);
+        const float sa = 1.0f / (1.0f + c->va / VA0), sr = 1.0f / (1.0f + c->vr / VR0);
+        c->ang += sa * c->ka * ea;
+        c->rate += sa * c->kb * ea / dt + sr * c->kc * er;
+    }
+}
