@@ -104,3 +104,80 @@ float rc_atanf(float x)
     const float r = y + (u + (u * z * p + ylo));
     return x < 0.0f ? -r : r;
 }
+
+/* ---- exp, log, pow, tanh: the pump and the blends (swing.c) feed the estimator through the torque, so these
+ * must give the host and the image the same bits too ---- */
+#define LN2_HI 0.693145751953125f      /* ln 2 = LN2_HI + LN2_LO, LN2_HI with 16 significant bits: k LN2_HI exact */
+#define LN2_LO 1.428606765330187e-06f
+#define INV_LN2 1.44269504088896f
+
+static float two_to(int32_t k) /* 2^k for -126 <= k <= 127 */
+{
+    const uint32_t bits = (uint32_t)(k + 127) << 23;
+    float f;
+    __builtin_memcpy(&f, &bits, sizeof f);
+    return f;
+}
+
+float rc_expf(float x)
+{
+    if (x != x)
+        return x;
+    if (x > 88.5f)
+        return INFINITY;
+    if (x < -87.0f)
+        return 0.0f;
+    const int32_t k = (int32_t)(x * INV_LN2 + (x >= 0.0f ? 0.5f : -0.5f));
+    const float kf = (float)k, r = (x - kf * LN2_HI) - kf * LN2_LO;   /* |r| <= ln2 / 2 + a little */
+    /* Taylor to r^7 / 7!: the first omitted term, 0.35^8 / 8!, is 5e-9 */
+    const float p = 1.0f + r * (1.0f + r * (0.5f + r * (1.0f / 6.0f + r * (1.0f / 24.0f + r * (1.0f / 120.0f
+                    + r * (1.0f / 720.0f + r * (1.0f / 5040.0f)))))));
+    return p * two_to(k);
+}
+
+float rc_logf(float x)
+{
+    if (!(x > 0.0f))
+        return x == 0.0f ? -INFINITY : (x - x) / (x - x);   /* log 0 = -inf, log of a negative or NaN: NaN */
+    if (x == INFINITY)
+        return x;
+    uint32_t bits;
+    __builtin_memcpy(&bits, &x, sizeof bits);
+    int32_t k = (int32_t)((bits >> 23) & 0xffu) - 127;
+    if (k == -127) { /* subnormal: scale up first */
+        x *= 8388608.0f;
+        __builtin_memcpy(&bits, &x, sizeof bits);
+        k = (int32_t)((bits >> 23) & 0xffu) - 127 - 23;
+    }
+    bits = (bits & 0x007fffffu) | 0x3f800000u; /* m in [1, 2) */
+    float m;
+    __builtin_memcpy(&m, &bits, sizeof m);
+    if (m > 1.41421356f) {
+        m *= 0.5f;
+        k++;
+    }
+    /* log m = 2 atanh s, s = (m - 1) / (m + 1), |s| <= 0.172: the series to s^11 leaves 3e-10 */
+    const float s = (m - 1.0f) / (m + 1.0f), z = s * s;
+    const float l = 2.0f * s * (1.0f + z * (1.0f / 3.0f + z * (1.0f / 5.0f + z * (1.0f / 7.0f + z * (1.0f / 9.0f
+                    + z * (1.0f / 11.0f))))));
+    const float kf = (float)k;
+    return kf * LN2_HI + (kf * LN2_LO + l);
+}
+
+float rc_powf(float a, float b)
+{
+    if (a == 1.0f || b == 0.0f)
+        return 1.0f;
+    return rc_expf(b * rc_logf(a));
+}
+
+float rc_tanhf(float x)
+{
+    const float ax = fabsf(x);
+    if (ax > 9.0f)
+        return x > 0.0f ? 1.0f : -1.0f;   /* within an ulp of +-1 */
+    if (ax < 0.004f) /* x - x^3/3: the next term is below an ulp */
+        return x - x * x * x * (1.0f / 3.0f);
+    const float e = rc_expf(2.0f * ax), t = (e - 1.0f) / (e + 1.0f);
+    return x > 0.0f ? t : -t;
+}

@@ -65,7 +65,7 @@ static float next_amp(const rc_pump_t *p, const rc_pump_cfg_t *c, float e_target
     if (fabsf(e_target - p->e_ext) <= c->e_tol)
         return 0.0f;
     const float e = p->e_ext > c->e_rest ? p->e_ext : c->e_rest;
-    const float ratio = powf((e_target > 0.0f ? e_target : c->e_rest) / e, c->gamma);
+    const float ratio = rc_powf((e_target > 0.0f ? e_target : c->e_rest) / e, c->gamma);
     /* damp gently from big swings (their torques are large), firmly once the swing is small */
     const float damp = p->e_ext > c->e_damp ? c->a_damp : c->a_max;
     return clampf((ratio - 1.0f) / p->gain, -damp, c->a_max);
@@ -124,15 +124,15 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
     float a = p->amp;
     if (energy > e_cap) /* hard cap: above it, damp, whatever the level estimate says (a circling swing has no extremes) */
         a = -c->a_damp;
-    const float th = tanhf(p1 / (p->eps > c->eps_min ? p->eps : c->eps_min));
+    const float th = rc_tanhf(p1 / (p->eps > c->eps_min ? p->eps : c->eps_min));
     r->off = a * th;
     r->doff = 0.0f;
     r->ddoff = 0.0f;
     if (p->kick_t > 0.0f) { /* a smooth shoulder pulse sin^2 that sets a swing going from rest */
         const float ph = 3.14159265f * (1.0f - p->kick_t / c->kick_time);
         const float w = 3.14159265f / c->kick_time;
-        r->off += c->kick * sinf(ph) * sinf(ph);
-        r->doff += c->kick * w * sinf(2.0f * ph);
+        r->off += c->kick * rc_sinf(ph) * rc_sinf(ph);
+        r->doff += c->kick * w * rc_sinf(2.0f * ph);
         r->ddoff += 2.0f * c->kick * w * w * cosf(2.0f * ph);
         p->kick_t -= dt;
     }
@@ -170,7 +170,7 @@ void rc_blend_eval(float y0, float dy0, float tb, float t, float *off, float *do
 {
     /* off(t) = (y0 + (dy0 + y0/tb) t) exp(-t/tb): off(0) = y0, off'(0) = dy0, critically damped */
     if (t < 0.0f) t = 0.0f;
-    const float e = expf(-t / tb);
+    const float e = rc_expf(-t / tb);
     const float a = y0, b = dy0 + y0 / tb;
     *off = (a + b * t) * e;
     *doff = (b - (a + b * t) / tb) * e;
@@ -198,7 +198,7 @@ float rc_land_torque(const rc_land_cfg_t *c, const rc_dyn_t *d, const rc_joint_t
      * direction of the rotation, takes energy out on every turn (the reverse of pumping a playground swing). */
     float d11, d12, d22;
     rc_dyn_mass(d, s->th2, &d11, &d12, &d22);
-    const float sigma = tanhf((d11 * s->dth1 + d12 * s->dth2) / c->p_sign);
+    const float sigma = rc_tanhf((d11 * s->dth1 + d12 * s->dth2) / c->p_sign);
     const float ph = s->th1 - (sigma >= 0.0f ? c->lead : -c->lead);
     const float post = sigma * c->fold * 0.5f * (1.0f - cosf(ph));
     const float tau = -clampf(c->kp * (s->th2 - post), -c->s_max, c->s_max) -

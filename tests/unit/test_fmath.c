@@ -5,6 +5,7 @@
 #include <setjmp.h>
 #include <float.h>
 #include <math.h>
+#include <stdio.h>
 #include <cmocka.h>
 #include "ricochet/fmath.h"
 
@@ -123,6 +124,35 @@ static void test_atan_within_2_ulp(void **state)
     assert_true(rc_atanf(1e-20f) == 1e-20f && isnan(rc_atanf(NAN)));
 }
 
+/* exp, log, pow, tanh against double libm over the ranges the pump, the blends and the landing use and beyond */
+static void test_exp_log_pow_tanh(void **state)
+{
+    (void)state;
+    double worst_exp = 0, worst_log = 0, worst_pow = 0, worst_tanh = 0;
+    for (int i = 0; i <= 200000; i++) {
+        const float x = -80.0f + 160.0f * (float)i / 200000.0f;
+        const double e = exp((double)x);
+        worst_exp = fmax(worst_exp, fabs((double)rc_expf(x) - e) / ulp_of(e));
+        const float t = -12.0f + 24.0f * (float)i / 200000.0f;
+        worst_tanh = fmax(worst_tanh, fabs((double)rc_tanhf(t) - tanh((double)t)));
+        const float a = 1e-6f + 1e4f * (float)i / 200000.0f;
+        worst_log = fmax(worst_log, fabs((double)rc_logf(a) - log((double)a)) / fmax(ulp_of(fabs(log((double)a))), 1e-7));
+        const float r = 0.05f + 20.0f * (float)i / 200000.0f;
+        const double pw = pow((double)r, 0.7);
+        worst_pow = fmax(worst_pow, fabs((double)rc_powf(r, 0.7f) - pw) / ulp_of(pw));
+    }
+    printf("fmath: exp %.1f ulp (|x| <= 80), log %.1f ulp (1e-6..1e4, 1e-7 absolute near 1), pow(x, 0.7) %.1f ulp, "
+           "tanh %.1e absolute\n", worst_exp, worst_log, worst_pow, worst_tanh);
+    assert_true(worst_exp <= 4.0);
+    assert_true(worst_log <= 4.0);
+    assert_true(worst_pow <= 8.0);
+    assert_true(worst_tanh <= 2e-7);
+    assert_true(rc_expf(0.0f) == 1.0f && rc_logf(1.0f) == 0.0f && rc_powf(3.0f, 0.0f) == 1.0f);
+    assert_true(rc_expf(100.0f) == INFINITY && rc_expf(-100.0f) == 0.0f);
+    assert_true(isnan(rc_logf(-1.0f)) && rc_logf(0.0f) == -INFINITY && isnan(rc_expf(NAN)));
+    assert_true(rc_tanhf(20.0f) == 1.0f && rc_tanhf(-20.0f) == -1.0f && rc_tanhf(0.0f) == 0.0f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -132,6 +162,7 @@ int main(void)
         cmocka_unit_test(test_sincos_exact_points_and_symmetry),
         cmocka_unit_test(test_sincos_special_values),
         cmocka_unit_test(test_atan_within_2_ulp),
+        cmocka_unit_test(test_exp_log_pow_tanh),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -19,5 +19,11 @@ void rc_sincosf(float x, float *s, float *c);
 float rc_sinf(float x);
 float rc_cosf(float x);
 float rc_atanf(float x);
+/* exp, log, pow (a > 0) and tanh on the same footing (the pump and the blends, swing.c): within a few ulp of
+ * double libm (tests/unit/test_fmath.c); exp overflows to inf past 88.5, underflows to 0 below -87. */
+float rc_expf(float x);
+float rc_logf(float x);
+float rc_powf(float a, float b);
+float rc_tanhf(float x);
 
 #endif
