@@ -242,6 +242,21 @@ static json_t *estimates_json(const rc_behaviour_t *b)
     json_object_set_new(o, "jaw_time_b_s", json_real(b->jaw_time[1]));
     json_object_set_new(o, "imu_bias_rad", json_real(b->imu_bias));
     json_object_set_new(o, "imu_calibrated", json_boolean(b->bias_done));
+    /* the identified robot in robot.json's terms, for the frame the last solve was in */
+    const rc_model_t *m = &b->model[b->holding];
+    json_t *id = json_object();
+    json_object_set_new(id, "applied", json_boolean(b->id_applied));
+    json_object_set_new(id, "rows", json_integer(b->id_est.rows));
+    json_object_set_new(id, "resid_rel", json_real(b->id_est.resid_rel));
+    json_object_set_new(id, "se_rel", json_real(b->id_est.se_rel));
+    json_object_set_new(id, "holding", json_string(b->holding == 0 ? "a" : "b"));
+    const struct { const char *k; float v; } kv[] = {
+        { "m1", m->m1 }, { "m2", m->m2 }, { "lc1", m->lc1 }, { "lc2", m->lc2 }, { "I1", m->I1 }, { "I2", m->I2 },
+        { "A", m->hang.A }, { "C", m->hang.C }, { "P", m->P }, { "Q", m->Q },
+        { "shoulder_viscous", b->fric_cv }, { "shoulder_coulomb", b->fric_cc }, { "bar_viscous", b->id_est.x[6] },
+    };
+    for (size_t i = 0; i < sizeof kv / sizeof kv[0]; i++) json_object_set_new(id, kv[i].k, json_real(kv[i].v));
+    json_object_set_new(o, "identified", id);
     return o;
 }
 

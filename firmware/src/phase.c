@@ -10,6 +10,7 @@
 #include <math.h>
 #include "ricochet/firmware.h"
 #include "ricochet/fmath.h"
+#include "ricochet/ident.h"
 #include "robot_params.h"
 
 #define PI_F 3.14159265358979f
@@ -30,6 +31,9 @@
 #define CAL_GIVE_UP 3.0f     /* s in HANG past imu_cal without a still stretch: fly uncalibrated */
 #define JAW_TEST_MAX 0.2f    /* s: a jaw test with no closed feedback by then has failed */
 #define AGE_MAX 0.05f        /* s: a sample older than this is not predicted forward (sensors_sane flags it) */
+#define ID_EVERY 1.0f        /* s of pumping between identification solves */
+#define ID_APPLY_MIN 0.01f   /* a base parameter this far (relative) from the belief: the belief is wrong */
+#define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 
 static const float TAU_MAX = (float)RC_ROBOT_TAU_MAX;
 
@@ -49,6 +53,7 @@ void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_t
     rc_est_init(&b->est);
     rc_model_init(&b->model[RC_GRIP_A], false);
     rc_model_init(&b->model[RC_GRIP_B], true);
+    rc_ident_reset(&b->ident, &b->model[RC_GRIP_A]);
     b->holding = RC_GRIP_A;
     b->gains.kp = 400.0f;
     b->gains.kd = 40.0f;
@@ -194,6 +199,21 @@ static void sample_of(const rc_behaviour_t *b, const rc_inputs_t *in, float z[4]
     z[3] = in->dq;
 }
 
+/* The sample itself in the model frame (no estimate): what the identification's rows are made of, so a model
+ * that is off does not colour them through the estimator's prediction. */
+static rc_joint_t raw_joint(const rc_behaviour_t *b, const rc_inputs_t *in)
+{
+    float z[4];
+    sample_of(b, in, z);
+    rc_joint_t j;
+    if (b->holding == RC_GRIP_A) {
+        j.th1 = z[0]; j.th2 = z[2]; j.dth1 = z[1]; j.dth2 = z[3];
+    } else {
+        j.th1 = z[0] + z[2] + PI_F; j.th2 = -z[2]; j.dth1 = z[1] + z[3]; j.dth2 = -z[3];
+    }
+    return j;
+}
+
 /* Sensors -> the estimate: predicted with the model's accelerations for the torque in force (hanging, or in
  * flight), corrected with the sample, which the port says is sample_age old (estimate.h). */
 static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
@@ -298,6 +318,7 @@ static void land_update(rc_behaviour_t *b)
     const float ew = b->e_wrap[b->holding];
     if (b->landing && b->energy < LAND_OUT_FRAC * ew) {
         b->landing = false;
+        rc_ident_reset(&b->ident, &b->model[b->holding]);   /* rows from the swing after the landing */
         b->t_land = b->t;
         start_blend(b, b->k * b->js.th1 + b->b, b->k, LAND_TB);
         rc_pump_reset(&b->pump, b->energy);
@@ -309,6 +330,43 @@ static void land_update(rc_behaviour_t *b)
 
 /* Swing on the natural constraint with the pump's offset (damping when e_target is below the energy); the
  * landing law instead while landing. */
+/* The shoulder's identified friction, given back: viscous, and Coulomb through a tanh (no chatter at rest). */
+static float friction_comp(const rc_behaviour_t *b)
+{
+    const float w = b->js.dth2;
+    return b->fric_cv * w + b->fric_cc * rc_tanhf(w / FRIC_EPS);
+}
+
+/* Each ID_EVERY of pumping: solve the identification; a trusted estimate becomes the robot the firmware flies. */
+static void identify(rc_behaviour_t *b)
+{
+    if (b->t - b->t_id < ID_EVERY)
+        return;
+    b->t_id = b->t;
+    rc_ident_solve(&b->ident, &b->id_est);
+    if (!b->id_est.ok)
+        return;
+    b->fric_cv = b->id_est.x[4] > 0.0f ? b->id_est.x[4] : 0.0f;
+    b->fric_cc = b->id_est.x[5] > 0.0f ? b->id_est.x[5] : 0.0f;
+    /* the model only when the swing says the belief is off by more than the identification resolves (about
+     * 0.5 %, tests/unit/test_ident.c): the flight's rotation goes with the inertias, and a 0.2 % change of them
+     * moves the catch by centimetres, so a belief that is right is kept as it is */
+    float off = 0.0f;
+    for (int i = 0; i < 4; i++) {
+        const float d = fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f);
+        off = d > off ? d : off;
+    }
+    if (off < ID_APPLY_MIN)
+        return;
+    rc_model_t m, sw;
+    if (!rc_ident_robot(&b->id_est, &b->model[b->holding], &m, &sw))
+        return;
+    b->model[b->holding] = m;
+    b->model[1 - b->holding] = sw;
+    b->id_applied = true;
+    b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+}
+
 static float swing_torque(rc_behaviour_t *b, float e_target, float e_cap)
 {
     if (b->landing)
@@ -320,7 +378,7 @@ static float swing_torque(rc_behaviour_t *b, float e_target, float e_cap)
     r.off += blend_offset(b, &d, &dd);
     r.doff += d;
     r.ddoff += dd;
-    return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0);
+    return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0) + friction_comp(b);
 }
 
 static float takeoff_torque(rc_behaviour_t *b)
@@ -328,7 +386,7 @@ static float takeoff_torque(rc_behaviour_t *b)
     rc_ref_t r = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
     rc_table_eval(&b->to_tab, b->js.th1, &r.phi, &r.dphi, &r.ddphi);
     r.off = blend_offset(b, &r.doff, &r.ddoff);
-    return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0);
+    return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0) + friction_comp(b);
 }
 
 /* In the air after a fault: hold the plan's catch posture without corrections. */
@@ -391,6 +449,9 @@ static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
     b->air = false;
     b->leaps_done++;
     b->plan_id = 0u;
+    /* a new frame for the identification: rows from this bar, the model in use as the prior */
+    rc_ident_reset(&b->ident, &b->model[b->holding]);
+    b->t_id = b->t;
     /* the impact changed the rates at once: take them from the sample, not the flight's prediction */
     float z[4];
     sample_of(b, in, z);
@@ -475,6 +536,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             tau = swing_torque(b, 0.0f, b->e_top);
             break;
         }
+        identify(b);
         tau = swing_torque(b, b->leap.e_pump, b->e_cap);
         grip_free = jaw_test(b, in, free_grip);
         if (b->pump.back_extreme && b->pump.at_target) {
@@ -608,6 +670,14 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
     if (tau > TAU_MAX) tau = TAU_MAX;
     if (tau < -TAU_MAX) tau = -TAU_MAX;
     b->sat_time = fabsf(tau) >= TAU_MAX ? b->sat_time + b->period : 0.0f;
+    if (sane && !b->air && !b->landing && b->phase != RC_PHASE_FAULT) { /* a row of the identification: on a
+                                                            * bar, not landing (near the top the drive's speed
+                                                            * limit is not in the model), the torque
+                                                            * that acted over the last tick */
+        const float tp = b->tau > TAU_MAX ? TAU_MAX : (b->tau < -TAU_MAX ? -TAU_MAX : b->tau);
+        const rc_joint_t raw = raw_joint(b, in);
+        rc_ident_tick(&b->ident, &raw, tp, b->period);
+    }
     b->tau = tau;
 
     const int h = b->holding;

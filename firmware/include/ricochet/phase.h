@@ -11,6 +11,7 @@
 #include "ricochet/model.h"
 #include "ricochet/control.h"
 #include "ricochet/estimate.h"
+#include "ricochet/ident.h"
 
 struct rc_config_s;
 
@@ -26,6 +27,14 @@ typedef struct {
     float jaw_t_cmd;          /* when the running jaw test closed the free gripper (< 0: none running) */
     float imu_cal;            /* s of hanging still that calibrate the IMU offset (0: no calibration) */
     float imu_bias, bias_sum, t_still;
+    /* the hanging robot identified from the swing (ident.h): rows while on a bar, a solve each second of
+     * pumping; a trusted estimate replaces the models (both frames) and brings the shoulder friction's
+     * compensation */
+    rc_ident_t ident;
+    rc_ident_est_t id_est;
+    bool id_applied;
+    float t_id;               /* last solve */
+    float fric_cv, fric_cc;   /* shoulder friction compensated: N m s/rad, N m */
     int bias_n;
     bool bias_done;
     rc_model_t model[2];      /* [RC_GRIP_A]: hanging from gripper a (robot.json), [RC_GRIP_B]: swapped */

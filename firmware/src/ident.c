@@ -1,0 +1,194 @@
+/* ident.c: energy-balance identification on the bar (ident.h). */
+#include "ricochet/ident.h"
+
+#include <math.h>
+#include "ricochet/fmath.h"
+
+#define PRIOR_REL 0.05f     /* the prior: a 5 % change of a parameter ... */
+#define PRIOR_ROWS 1e-4f    /* ... costs 1e-4 of one row's mean square work (the data decide) */
+#define ROWS_MIN 20         /* 4 s of swing */
+#define RESID_MAX 0.02f     /* RMS residual below 2 % of the RMS work per row (sensor noise that the rows do not
+                             * average out shows here first: 9-10 % under the realistic noise, 0.3-0.7 % without) */
+#define SE_MAX 0.002f       /* largest relative standard error of a base parameter that is trusted */
+#define CHANGE_MAX 0.3f     /* an estimate 30 % off the belief is not believed */
+#define FRICTION_MAX 2.0f   /* N m s/rad, N m: beyond any joint this robot could have */
+#define BAR_SCALE 1e-3f     /* the bar's friction held near 0: under sensor noise its column (int w1^2) trades
+                             * with P (measured: P 4.6 % off with it free); nothing compensates it anyway */
+
+static void basis(const rc_ident_t *id, const rc_joint_t *s, float e[4])
+{
+    float s1, c1, s2, c2, s12, c12;
+    rc_sincosf(s->th1, &s1, &c1);
+    rc_sincosf(s->th2, &s2, &c2);
+    rc_sincosf(s->th1 + s->th2, &s12, &c12);
+    (void)s1; (void)s2; (void)s12;
+    const float w1 = s->dth1, w2 = s->dth2;
+    e[0] = 0.5f * w1 * w1;
+    e[1] = w1 * w2 + 0.5f * w2 * w2;
+    e[2] = -id->g * c1;
+    e[3] = id->l1 * c2 * (w1 * w1 + w1 * w2) - id->g * c12;
+}
+
+void rc_ident_reset(rc_ident_t *id, const rc_model_t *m)
+{
+    *id = (rc_ident_t){0};
+    id->prior[0] = m->hang.A;
+    id->prior[1] = m->hang.C;
+    id->prior[2] = m->P;
+    id->prior[3] = m->Q;
+    id->l1 = m->l1;
+    id->g = m->g;
+}
+
+void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
+{
+    const long ph = id->ticks % RC_ID_WINDOW;
+    id->ticks++;
+    if (id->ticks > 1) { /* the tick that ends now: rates at its end, the torque held over it */
+        const float w1 = s->dth1, w2 = s->dth2;
+        id->in[0] += w2 * w2 * dt;
+        id->in[1] += fabsf(w2) * dt;
+        id->in[2] += w1 * w1 * dt;
+        id->in[3] += tau * w2 * dt;
+    }
+    if (ph >= RC_ID_AVG)
+        return;
+    float e[4];
+    basis(id, s, e);
+    for (int i = 0; i < 4; i++)
+        id->blk[i] += e[i];
+    if (ph == RC_ID_AVG / 2 - 1) { /* the block's centre: the window's integrals end here, the next ones start */
+        for (int i = 0; i < 4; i++) {
+            id->done[i] = id->in[i];
+            id->in[i] = 0.0f;
+        }
+    }
+    if (ph != RC_ID_AVG - 1)
+        return;
+    float avg[4], row[RC_ID_N];
+    for (int i = 0; i < 4; i++) {
+        avg[i] = id->blk[i] / (float)RC_ID_AVG;
+        id->blk[i] = 0.0f;
+    }
+    if (id->have_prev) {
+        for (int i = 0; i < 4; i++)
+            row[i] = avg[i] - id->prev[i];
+        row[4] = id->done[0];
+        row[5] = id->done[1];
+        row[6] = id->done[2];
+        const float y = id->done[3];
+        for (int i = 0; i < RC_ID_N; i++) {
+            for (int j = 0; j <= i; j++)
+                id->N[i][j] += row[i] * row[j];
+            id->r[i] += row[i] * y;
+        }
+        id->yy += y * y;
+        id->rows++;
+    }
+    for (int i = 0; i < 4; i++)
+        id->prev[i] = avg[i];
+    id->have_prev = true;
+}
+
+/* Cholesky factor of the (lower-stored) symmetric system in place; false if it is not positive definite. */
+static bool chol_factor(float a[RC_ID_N][RC_ID_N])
+{
+    for (int j = 0; j < RC_ID_N; j++) {
+        float d = a[j][j];
+        for (int k = 0; k < j; k++)
+            d -= a[j][k] * a[j][k];
+        if (!(d > 0.0f))
+            return false;
+        a[j][j] = sqrtf(d);
+        for (int i = j + 1; i < RC_ID_N; i++) {
+            float v = a[i][j];
+            for (int k = 0; k < j; k++)
+                v -= a[i][k] * a[j][k];
+            a[i][j] = v / a[j][j];
+        }
+    }
+    return true;
+}
+
+static void chol_solve(const float a[RC_ID_N][RC_ID_N], float b[RC_ID_N])
+{
+    for (int i = 0; i < RC_ID_N; i++) {
+        for (int k = 0; k < i; k++)
+            b[i] -= a[i][k] * b[k];
+        b[i] /= a[i][i];
+    }
+    for (int i = RC_ID_N - 1; i >= 0; i--) {
+        for (int k = i + 1; k < RC_ID_N; k++)
+            b[i] -= a[k][i] * b[k];
+        b[i] /= a[i][i];
+    }
+}
+
+void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e)
+{
+    float a[RC_ID_N][RC_ID_N], b[RC_ID_N];
+    for (int i = 0; i < RC_ID_N; i++) {
+        for (int j = 0; j <= i; j++)
+            a[i][j] = id->N[i][j];
+        b[i] = id->r[i];
+    }
+    /* the prior: a 5 % change of each parameter (friction: a tenth of a unit) costs PRIOR_ROWS of one row's mean
+     * square work: enough to keep a direction the swing never excites at the belief */
+    const float wr = id->rows > 0 ? id->yy / (float)id->rows : 1.0f;
+    for (int i = 0; i < RC_ID_N; i++) {
+        const float scale = i < 4 ? PRIOR_REL * fabsf(id->prior[i]) : (i < 6 ? 0.1f : BAR_SCALE);
+        const float w = PRIOR_ROWS * wr / (scale * scale);
+        a[i][i] += w;
+        b[i] += w * (i < 4 ? id->prior[i] : 0.0f);
+    }
+    e->rows = id->rows;
+    e->ok = false;
+    e->resid_rel = 1.0f;
+    if (!chol_factor(a)) {
+        for (int i = 0; i < RC_ID_N; i++)
+            e->x[i] = i < 4 ? id->prior[i] : 0.0f;
+        return;
+    }
+    chol_solve(a, b);
+    for (int i = 0; i < RC_ID_N; i++)
+        e->x[i] = b[i];
+    /* residual of the rows from the normal equations: |Rx - y|^2 = x'Nx - 2 x'r + y'y */
+    float xnx = 0.0f, xr = 0.0f;
+    for (int i = 0; i < RC_ID_N; i++) {
+        xr += e->x[i] * id->r[i];
+        for (int j = 0; j < RC_ID_N; j++)
+            xnx += e->x[i] * (i >= j ? id->N[i][j] : id->N[j][i]) * e->x[j];
+    }
+    const float ss = xnx - 2.0f * xr + id->yy;
+    e->resid_rel = id->yy > 0.0f ? sqrtf(fmaxf(ss, 0.0f) / id->yy) : 1.0f;
+    /* each base parameter's standard error from the rows' scatter: a swing that has not excited a direction
+     * leaves it uncertain however small the residual is */
+    const float s2 = fmaxf(ss, 0.0f) / (float)(id->rows > RC_ID_N ? id->rows - RC_ID_N : 1);
+    e->se_rel = 0.0f;
+    for (int i = 0; i < 4; i++) {
+        float u[RC_ID_N] = {0};
+        u[i] = 1.0f;
+        chol_solve(a, u);   /* column i of the inverse: its i-th entry is (N^-1)_ii */
+        const float se = sqrtf(fmaxf(s2 * u[i], 0.0f)) / fabsf(e->x[i]);
+        e->se_rel = se > e->se_rel ? se : e->se_rel;
+    }
+    bool ok = id->rows >= ROWS_MIN && e->resid_rel < RESID_MAX && e->se_rel < SE_MAX;
+    for (int i = 0; i < 4; i++)
+        ok = ok && fabsf(e->x[i] / id->prior[i] - 1.0f) < CHANGE_MAX;
+    for (int i = 4; i < RC_ID_N; i++)
+        ok = ok && e->x[i] > -0.05f && e->x[i] < FRICTION_MAX;
+    e->ok = ok;
+}
+
+bool rc_ident_robot(const rc_ident_est_t *e, const rc_model_t *belief, rc_model_t *out, rc_model_t *swapped)
+{
+    const float A = e->x[0], C = e->x[1], P = e->x[2], Q = e->x[3];
+    const float M = belief->M, m2 = belief->m2, m1 = M - m2, l1 = belief->l1, l2 = belief->l2;
+    const float lc2 = Q / m2, lc1 = (P - m2 * l1) / m1;
+    const float I2 = C - m2 * lc2 * lc2, I1 = A - C - m1 * lc1 * lc1 - m2 * l1 * l1;
+    if (!(lc1 > 0.0f && lc1 <= l1 && lc2 > 0.0f && lc2 <= l2 && I1 > 0.0f && I2 > 0.0f))
+        return false;
+    rc_model_make(out, m1, m2, l1, l2, lc1, lc2, I1, I2, belief->g);
+    rc_model_make(swapped, m2, m1, l2, l1, l2 - lc2, l1 - lc1, I2, I1, belief->g);
+    return true;
+}
