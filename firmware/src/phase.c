@@ -700,5 +700,16 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         tel->release_err[i] = b->release_err[i];
     tel->correction = b->correction;
     tel->pred_miss = b->air ? b->pred_miss : 0.0f;
+    const bool solved = b->id_est.rows > 0;
+    const rc_model_t *m = &b->model[b->holding];
+    tel->id_A = solved ? b->id_est.x[0] : m->hang.A;
+    tel->id_C = solved ? b->id_est.x[1] : m->hang.C;
+    tel->id_P = solved ? b->id_est.x[2] : m->P;
+    tel->id_Q = solved ? b->id_est.x[3] : m->Q;
+    tel->id_resid_rel = b->id_est.resid_rel;
+    tel->id_se_rel = b->id_est.se_rel;
+    tel->id_rows = (uint16_t)(b->id_est.rows > 65535 ? 65535 : b->id_est.rows);
+    tel->id_trusted = b->id_est.ok ? 1u : 0u;
+    tel->id_applied = b->id_applied ? 1u : 0u;
     return ev;
 }

@@ -19,6 +19,10 @@ typedef struct {
     float release_err[4];
     float correction;        /* size of the in-flight correction applied (rad of theta2 at the catch) */
     float pred_miss;         /* predicted tip-to-bar distance, m (flight), else 0 */
+    /* the identification's last solve (ident.h): base parameters, fit, verdicts */
+    float id_A, id_C, id_P, id_Q, id_resid_rel, id_se_rel;
+    uint16_t id_rows;
+    uint8_t id_trusted, id_applied;
 } rc_telemetry_t;
 
 #endif

@@ -53,6 +53,19 @@ static const rc_can_sig_t tel_release[] = {
     { "err_dtheta1", 32, 16, true, 0.001f, 0.0f, -32.768f, 32.767f },
     { "err_dtheta2", 48, 16, true, 0.001f, 0.0f, -32.768f, 32.767f },
 };
+static const rc_can_sig_t tel_ident[] = {
+    { "A", 0, 16, false, 0.0001f, 0.0f, 0.0f, 6.5535f },
+    { "C", 16, 16, false, 0.0001f, 0.0f, 0.0f, 6.5535f },
+    { "P", 32, 16, false, 0.0001f, 0.0f, 0.0f, 6.5535f },
+    { "Q", 48, 16, false, 0.0001f, 0.0f, 0.0f, 6.5535f },
+};
+static const rc_can_sig_t tel_ident_fit[] = {
+    { "rows", 0, 16, false, 1.0f, 0.0f, 0.0f, 65535.0f },
+    { "resid_rel", 16, 16, false, 0.0001f, 0.0f, 0.0f, 6.5535f },
+    { "se_rel", 32, 16, false, 1e-05f, 0.0f, 0.0f, 0.65535f },
+    { "trusted", 48, 8, false, 1.0f, 0.0f, 0.0f, 1.0f },
+    { "applied", 56, 8, false, 1.0f, 0.0f, 0.0f, 1.0f },
+};
 static const rc_can_sig_t isotp_pci[] = {
     { "pci_type", 4, 4, false, 1.0f, 0.0f, 0.0f, 3.0f },
 };
@@ -75,6 +88,8 @@ const rc_can_msg_t rc_can_msgs[RC_MSG_COUNT] = {
     [RC_MSG_TEL_ANGLES] = MSG("TelAngles", 0x150u, 10, tel_angles),
     [RC_MSG_TEL_DRIVE] = MSG("TelDrive", 0x160u, 10, tel_drive),
     [RC_MSG_TEL_RELEASE] = MSG("TelRelease", 0x170u, 100, tel_release),
+    [RC_MSG_TEL_IDENT] = MSG("TelIdent", 0x180u, 100, tel_ident),
+    [RC_MSG_TEL_IDENT_FIT] = MSG("TelIdentFit", 0x190u, 100, tel_ident_fit),
     [RC_MSG_ISOTP_FROM_ROBOT] = MSG("IsoTpFromRobot", 0x580u, 0, isotp_pci),
     [RC_MSG_ISOTP_TO_ROBOT] = MSG("IsoTpToRobot", 0x600u, 0, isotp_pci),
     [RC_MSG_HEARTBEAT] = MSG("Heartbeat", 0x700u, 100, heartbeat),

@@ -278,6 +278,19 @@ static void stream_slow(rc_proto_t *p, const struct rc_fw *fw, float t, rc_outpu
     for (unsigned i = 0; i < 4u; i++)
         putf(&b, RC_TEL_RELEASE_ERR_THETA1 + i, tel->release_err[i]);
     emit(out, done(&b));
+    frame_new(&b, RC_MSG_TEL_IDENT, p->node);
+    putf(&b, RC_TEL_IDENT_A, tel->id_A);
+    putf(&b, RC_TEL_IDENT_C, tel->id_C);
+    putf(&b, RC_TEL_IDENT_P, tel->id_P);
+    putf(&b, RC_TEL_IDENT_Q, tel->id_Q);
+    emit(out, done(&b));
+    frame_new(&b, RC_MSG_TEL_IDENT_FIT, p->node);
+    put(&b, RC_TEL_IDENT_FIT_ROWS, tel->id_rows);
+    putf(&b, RC_TEL_IDENT_FIT_RESID_REL, tel->id_resid_rel);
+    putf(&b, RC_TEL_IDENT_FIT_SE_REL, tel->id_se_rel);
+    put(&b, RC_TEL_IDENT_FIT_TRUSTED, tel->id_trusted);
+    put(&b, RC_TEL_IDENT_FIT_APPLIED, tel->id_applied);
+    emit(out, done(&b));
     frame_new(&b, RC_MSG_HEARTBEAT, p->node);
     put(&b, RC_HEARTBEAT_COUNTER, p->hb_counter++);
     put(&b, RC_HEARTBEAT_PROTO_VERSION, RC_PROTO_VERSION);
