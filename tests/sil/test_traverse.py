@@ -71,6 +71,28 @@ def test_three_leaps_caught_and_the_report(sil_bin, tmp_path):
     assert "3/3 leaps caught" in md and md.count("| caught |") == 3
 
 
+def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
+    """Issue 12: the same course on a robot whose jaws, IMU and sensor timing differ from robot.json (the
+    firmware measures its jaws and its IMU offset and predicts the late samples away); the report puts what it
+    found beside what the SIL simulated."""
+    belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
+    plant = tmp_path / "plant.json"
+    plant.write_text(json.dumps(dict(belief, grip_close_s=0.0175, imu_bias_rad=-0.004, latency_s=0.0015,
+                                     can_loss=0.005)))
+    p, rep, s = traverse(tmp_path, CATCHING, "--plant", str(plant), "--no-animation")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert s["all_caught"] and s["leaps_caught"] == 3
+    found = {v["name"]: v for v in s["robot"]["values"]}
+    assert found["jaw_time_b_s"]["plant"] == 0.0175
+    assert 0.0175 <= found["jaw_time_b_s"]["identified"] <= 0.0185   # measured within a period above the truth
+    assert 0.0175 <= found["jaw_time_a_s"]["identified"] <= 0.0185   # gripper a, free after the first catch
+    assert abs(found["imu_bias_rad"]["identified"] + 0.004) < 2e-4
+    for k in ("A", "C", "P", "Q"):
+        assert abs(found[k]["identified"] / found[k]["plant"] - 1) < 0.01, k
+    md = (rep / "summary.md").read_text()
+    assert "The robot the firmware found" in md and "| jaw_time_b_s | 0.0150 |" in md
+
+
 def test_infeasible_leap_stops_safely_on_the_last_bar(sil_bin, tmp_path):
     # leap 2 (10 m) is beyond any take-off the planner can find: leap 1 flies, the robot stays on bar 1
     p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, 0.0), (12.5, 0.0)], "--no-animation")

@@ -40,6 +40,10 @@ DEFAULT_DWELL = 2.0
 PLAN_ID_BASE = 0x7A000000   # plan ids: base + leap number (1-based), distinct per leap, same on every run
 STALL_S = 15.0              # wall seconds without a frame from the robot: the SIL or the bus is stuck
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
+# the robot's answers that mean a frame of the download was lost on the way (ISO-TP sequence broken, the
+# transfer timed out, a CRC spoiled), not that the plan is bad: the download is made again
+TRANSPORT_REASONS = ("ERR_SEQUENCE", "ERR_TIMEOUT", "ERR_CRC", "ERR_LENGTH")
+TRANSPORT_RETRIES = 6
 PHASES = sil.PHASES
 FAULTS = ("NONE", "MISSED_CATCH", "NO_PLAN", "SENSOR", "SATURATION", "OVERRUN")
 
@@ -179,6 +183,17 @@ class Follower:
         self.events = []             # (robot time, text): downloads, arms, phase changes
         self.failure = None          # (leap index, reason) when the robot refused a plan or an arm
         self.download_ms = []
+        self.retries = 0             # transport failures (a lost frame) retried so far, all plans and arms
+
+    def _retry(self, i, what, e):
+        """A lost frame spoils a download (ERR_SEQUENCE, ERR_TIMEOUT at the robot, or no answer here) or an arm
+        (no answer): the robot kept its previous good state, so the same request is simply made again, up to
+        TRANSPORT_RETRIES times in a traverse. True when it will be retried."""
+        if self.retries >= TRANSPORT_RETRIES:
+            return False
+        self.retries += 1
+        self._event(f"{what} {i + 1} again after a transport failure ({e})")
+        return True
 
     def _event(self, text):
         self.events.append((round(self.t_robot, 3), text))
@@ -218,9 +233,12 @@ class Follower:
             except PlanRejected as e:
                 if "ERR_PHASE" in str(e):   # the robot moved on to a take-off meanwhile: next swing
                     return
+                if any(r in str(e) for r in TRANSPORT_REASONS) and self._retry(i, "download of plan", e):
+                    return
                 self.failure = (i, f"the robot rejected plan {i + 1}: {e}")
             except ProtocolError as e:
-                self.failure = (i, f"download of plan {i + 1} failed: {e}")
+                if not self._retry(i, "download of plan", e):
+                    self.failure = (i, f"download of plan {i + 1} failed: {e}")
             return
         # arm plan i on bar i, in a safe phase, after the dwell on a newly caught bar
         i = self.armed
@@ -237,7 +255,8 @@ class Follower:
                     return
                 self.failure = (i, f"the robot refused to arm plan {i + 1}: {e}")
             except ProtocolError as e:
-                self.failure = (i, f"arming plan {i + 1} failed: {e}")
+                if not self._retry(i, "arming of plan", e):
+                    self.failure = (i, f"arming plan {i + 1} failed: {e}")
 
 
 def _connect(spec, proc, deadline):

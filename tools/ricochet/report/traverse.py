@@ -171,6 +171,7 @@ def markdown(summ):
     out += ["", "Per leap, what happened:", ""]
     for r in rows:
         out.append(f"- leap {r['leap']} (bar {r['from_bar']} -> {r['to_bar']}): {_why(r)}")
+    out += robot_markdown(summ.get("robot"))
     out += ["", "Files: " + ", ".join(f"[{f}]({f})" for f in summ["files"]), "",
             "Achieved take-off = planned + the firmware's measured release error (its telemetry, in the SIL "
             "summary); energy above hanging at rest on the bar held, at arming and just before the release (SIL "
@@ -178,6 +179,57 @@ def markdown(summ):
             "release (missed); catch speed = tip speed relative to the bar at the impact. The plan's peak torque "
             "covers its take-off and flight; the whole leap's includes the firmware's pumping and the catch.", ""]
     return "\n".join(out)
+
+
+def _base(p):
+    """(A, C, P, Q) of a robot in robot.json's terms, hanging from gripper 1 (model.h)."""
+    C = p["I2"] + p["m2"] * p["lc2"] ** 2
+    return {"A": p["I1"] + p["m1"] * p["lc1"] ** 2 + p["m2"] * p["l1"] ** 2 + C, "C": C,
+            "P": p["m1"] * p["lc1"] + p["m2"] * p["l1"], "Q": p["m2"] * p["lc2"]}
+
+
+def _swap(p):
+    return dict(p, m1=p["m2"], l1=p["l2"], lc1=p["l2"] - p["lc2"], I1=p["I2"], m2=p["m1"], l2=p["l1"],
+                lc2=p["l1"] - p["lc1"], I2=p["I1"])
+
+
+def robot_found(s, belief):
+    """What the firmware found out (SIL summary firmware_estimates) beside the robot the SIL simulated and the
+    firmware's belief: base parameters in the frame of the gripper that held last, jaw times, IMU offset."""
+    est = s.get("firmware_estimates") or {}
+    ident, plant = est.get("identified") or {}, s.get("plant") or {}
+    if not ident or not plant:
+        return None
+    frame_b = ident.get("holding") == "b"
+    truth = _base(_swap(plant) if frame_b else plant)
+    bel = {k: getattr(belief, k) for k in ("m1", "l1", "lc1", "I1", "m2", "l2", "lc2", "I2")}
+    bel = _base(_swap(bel) if frame_b else bel)
+    rows = [{"name": k, "belief": bel[k], "identified": ident.get(k), "plant": truth[k]} for k in ("A", "C", "P", "Q")]
+    rows += [{"name": k, "belief": 0.0, "identified": ident.get(k), "plant": plant.get(k)}
+             for k in ("shoulder_viscous", "shoulder_coulomb", "bar_viscous")]
+    rows += [{"name": "jaw_time_a_s", "belief": belief.grip_close_s, "identified": est.get("jaw_time_a_s"),
+              "plant": plant.get("grip_close_s")},
+             {"name": "jaw_time_b_s", "belief": belief.grip_close_s, "identified": est.get("jaw_time_b_s"),
+              "plant": plant.get("grip_close_s")},
+             {"name": "imu_bias_rad", "belief": 0.0, "identified": est.get("imu_bias_rad"),
+              "plant": plant.get("imu_bias_rad")}]
+    return {"frame": "gripper b" if frame_b else "gripper a", "rows": ident.get("rows"),
+            "resid_rel": ident.get("resid_rel"), "se_rel": ident.get("se_rel"), "applied": ident.get("applied"),
+            "values": rows}
+
+
+def robot_markdown(rb):
+    if not rb:
+        return []
+    out = ["", f"The robot the firmware found (last identification on the bar, frame of {rb['frame']}: "
+           f"{rb['rows']} rows, residual {_fmt(rb['resid_rel'], '{:.4f}')}, standard error "
+           f"{_fmt(rb['se_rel'], '{:.4f}')}; model {'in use' if rb['applied'] else 'not used (belief kept)'}), "
+           "beside the robot the SIL simulated and robot.json:", "",
+           "| quantity | robot.json | found | simulated |", "|---|---|---|---|"]
+    for v in rb["values"]:
+        out.append(f"| {v['name']} | {_fmt(v['belief'], '{:.4f}')} | {_fmt(v['identified'], '{:.4f}')} | "
+                   f"{_fmt(v['plant'], '{:.4f}')} |")
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------- figures
@@ -344,6 +396,8 @@ def write(out, course, plans, plan_failure, res, animation=True):
             "timing": {"plan_s": round(res.get("plan_s", 0.0), 2), "fly_s": round(res.get("wall_fly_s", 0.0), 2)},
             "downloads_ms": [round(v, 1) for v in res.get("download_ms", [])],
             "events": res.get("events", []), "leaps": rows}
+    if s is not None:
+        summ["robot"] = robot_found(s, robot)
     if s is None:
         summ["note"] = "the SIL wrote no summary (it was stopped early): " + (res.get("sil_stderr") or "").strip()
     if log is not None:
