@@ -270,6 +270,8 @@ static void stream_fast(const rc_proto_t *p, const struct rc_fw *fw, rc_outputs_
     emit(out, done(&b));
 }
 
+#define SLOW_FRAMES 4u   /* TelRelease, TelIdent, TelIdentFit, Heartbeat: stream_slow needs this much room */
+
 static void stream_slow(rc_proto_t *p, const struct rc_fw *fw, float t, rc_outputs_t *out)
 {
     const rc_telemetry_t *tel = &fw->tel;
@@ -363,7 +365,7 @@ void rc_proto_tx(rc_proto_t *p, struct rc_fw *fw, float t, rc_outputs_t *out)
         stream_fast(p, fw, out);
         p->next_fast = t + RC_PROTO_FAST_S;   /* from now: after a stall or a phase change, no burst */
     }
-    if (t + half >= p->next_slow && room(out, 2u)) {
+    if (t + half >= p->next_slow && room(out, SLOW_FRAMES)) {
         stream_slow(p, fw, t, out);
         p->next_slow += RC_PROTO_SLOW_S;
         if (p->next_slow < t)
