@@ -13,7 +13,7 @@
 #define CHANGE_MAX 0.3f     /* an estimate 30 % off the belief is not believed */
 #define FRICTION_MAX 2.0f   /* N m s/rad, N m: beyond any joint this robot could have */
 #define BAR_SCALE 1e-3f     /* the bar's friction held near 0: under sensor noise its column (int w1^2) trades
-                             * with P (measured: P 4.6 % off with it free); nothing compensates it anyway */
+                             * with P (measured: P 4.6 % off with it fitted); nothing compensates it anyway */
 
 static void basis(const rc_ident_t *id, const rc_joint_t *s, float e[4])
 {

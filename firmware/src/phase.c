@@ -274,8 +274,8 @@ static void calibrate_imu(rc_behaviour_t *b, const rc_inputs_t *in)
         b->bias_done = true; /* never still: fly on the uncalibrated IMU */
 }
 
-/* Closes the free gripper once while pumping and times the closed feedback: that gripper's own closing time,
- * the lead its catch command gets. Returns the free gripper's command. */
+/* Closes the open (non-holding) gripper once while pumping and times the closed feedback: that gripper's own
+ * closing time, the lead its catch command gets. Returns that gripper's command. */
 static bool jaw_test(rc_behaviour_t *b, const rc_inputs_t *in, int free_grip)
 {
     if (b->grip_lead <= 0.0f || b->jaw_time[free_grip] != 0.0f)

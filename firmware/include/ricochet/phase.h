@@ -21,10 +21,10 @@ typedef struct {
     float period, catch_tol, sat_time_max;
     float grip_lead;          /* s: close command this long before the predicted catch (0: on the tip distance) */
     /* finding out the robot it has (docs/robustness.md): each gripper's closing time, measured by closing the
-     * free gripper once while pumping (0: not measured, grip_lead is used; < 0: the test failed), and the IMU's
+     * open gripper once while pumping (0: not measured, grip_lead is used; < 0: the test failed), and the IMU's
      * angle offset, from hanging still before the first leap */
     float jaw_time[2];
-    float jaw_t_cmd;          /* when the running jaw test closed the free gripper (< 0: none running) */
+    float jaw_t_cmd;          /* when the running jaw test closed the open gripper (< 0: none running) */
     float imu_cal;            /* s of hanging still that calibrate the IMU offset (0: no calibration) */
     float imu_bias, bias_sum, t_still;
     /* the hanging robot identified from the swing (ident.h): rows while on a bar, a solve each second of
