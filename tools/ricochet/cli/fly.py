@@ -21,12 +21,7 @@ def add_arguments(p):
     p.add_argument("--log", metavar="CSV", help="write the SIL's per-tick log here")
     p.add_argument("--summary", metavar="JSON", help="write the SIL's summary here")
     p.add_argument("--plan-out", metavar="PLAN.bin", help="keep the plan container here")
-    p.add_argument("--catch-tol", type=float, help="gripper capture tolerance, m (SIL default 0.02)")
-    p.add_argument("--noise", help="sensor noise ANG[:RATE] (rad, rad/s)")
-    p.add_argument("--latency", type=float, help="sensor latency, s")
-    p.add_argument("--plant", metavar="FILE", help="the robot simulated, when it differs from robot.json "
-                                                   "(plant file, docs/robustness.md)")
-    p.add_argument("--seed", type=int, help="noise seed")
+    sil.add_plant_arguments(p)
     p.add_argument("--settle", type=float, default=3.0, help="swing on bar B watched after the catch, s (default 3)")
     p.add_argument("--duration", type=float, default=120.0, help="simulated time limit, s (default 120)")
 
@@ -48,7 +43,7 @@ def _planned(plan):
 
 
 def run(args):
-    opts = {k: getattr(args, k) for k in ("catch_tol", "noise", "latency", "seed", "settle", "duration", "plant")}
+    opts = {k: getattr(args, k) for k in sil.PLANT_OPTIONS + ("settle", "duration")}
     try:
         plan, r = fly(args.d, args.h, log=args.log, summary=args.summary, plan_out=args.plan_out, **opts)
     except (InfeasibleCourse, ParamError) as e:

@@ -59,12 +59,7 @@ def add_arguments(p):
     p.add_argument("--dwell", type=float, default=DEFAULT_DWELL, help="swing on a newly caught bar before the next "
                    f"leap is armed, s of robot time (default {DEFAULT_DWELL:g})")
     p.add_argument("--settle", type=float, default=3.0, help="swing watched after the last catch, s (default 3)")
-    p.add_argument("--catch-tol", type=float, help="gripper capture tolerance, m (SIL default 0.02)")
-    p.add_argument("--noise", help="sensor noise ANG[:RATE] (rad, rad/s)")
-    p.add_argument("--latency", type=float, help="sensor latency, s")
-    p.add_argument("--plant", metavar="FILE", help="the robot simulated, when it differs from robot.json "
-                                                   "(plant file, docs/robustness.md)")
-    p.add_argument("--seed", type=int, help="noise seed")
+    sil.add_plant_arguments(p)
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="planner processes (default 2)")
     p.add_argument("--no-animation", action="store_true", help="skip the animated GIF")
     p.add_argument("--quiet", action="store_true", help="no progress display, only the result")
@@ -309,7 +304,7 @@ def fly(course, blobs, flown_bars, out, args, progress):
         res["bus"] = spec
         cmd = ["--bus", spec, "--course", cpath, "--log", out / "sil_log.csv", "--summary", out / "sil_summary.json",
                "--realtime", args.realtime, "--duration", duration, "--settle", args.settle]
-        for k in ("catch_tol", "noise", "latency", "seed", "plant"):
+        for k in sil.PLANT_OPTIONS:
             v = getattr(args, k)
             if v is not None:
                 cmd += ["--" + k.replace("_", "-"), v]

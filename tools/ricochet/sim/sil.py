@@ -95,6 +95,20 @@ class SilRun:
         return bool(s) and s["leaps_attempted"] > 0 and s["leaps_caught"] == s["leaps_attempted"]
 
 
+# the options `ricochet fly` and `ricochet traverse` pass on to the harness as they are: the robot and its sensors
+PLANT_OPTIONS = ("catch_tol", "noise", "latency", "seed", "plant")
+
+
+def add_plant_arguments(p):
+    """The robot the SIL simulates and its sensors, for a sub-command that runs the SIL (PLANT_OPTIONS)."""
+    p.add_argument("--catch-tol", type=float, help="gripper capture tolerance, m (SIL default 0.02)")
+    p.add_argument("--noise", help="sensor noise ANG[:RATE] (rad, rad/s)")
+    p.add_argument("--latency", type=float, help="sensor latency, s")
+    p.add_argument("--plant", metavar="FILE", help="the robot simulated, when it differs from robot.json "
+                                                   "(plant file, docs/robustness.md)")
+    p.add_argument("--seed", type=int, help="noise seed")
+
+
 def run(plans=(), course=None, log=None, summary=None, bus=None, catch_tol=None, noise=None, latency=None,
         seed=None, settle=None, dwell=None, duration=None, until_phase=None, substeps=None, log_every=None,
         realtime=None, start=None, plant=None, extra=(), timeout=600, binary=None):
