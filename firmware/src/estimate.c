@@ -49,7 +49,10 @@ void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, f
         /* what the sensor saw, age ago, according to the estimate */
         const float ang_then = c->ang - (c->rate - 0.5f * acc[i] * age) * age;
         const float rate_then = c->rate - acc[i] * age;
-        const float ea = rc_wrap_pi(z[2 * i] - ang_then), er = z[2 * i + 1] - rate_then;   /* an IMU may wrap */
+        float ea = z[2 * i] - ang_then;
+        const float er = z[2 * i + 1] - rate_then;
+        if (ea > 3.14159265f || ea < -3.14159265f) /* an IMU that wraps its angle */
+            ea = rc_wrap_pi(ea);
         if (fabsf(ea) > JUMP_ANG || fabsf(er) > JUMP_RATE) {
             /* far beyond any sensor noise: the state jumped (an impact the phase machine did not see, a robot
              * set down by hand); the sample is the best estimate */

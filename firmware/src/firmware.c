@@ -23,6 +23,7 @@ void rc_config_default(rc_config_t *cfg)
     cfg->sat_time_max = 0.2f;
     cfg->grip_lead = (float)RC_ROBOT_GRIP_CLOSE_S;
     cfg->imu_cal = 0.3f;
+    cfg->id_apply = false;
     cfg->can_node = 0u;
 }
 
@@ -59,6 +60,7 @@ rc_result_t rc_fw_init(rc_fw_t *fw, const rc_config_t *cfg)
     rc_phase_init(&fw->beh, cfg->period, cfg->catch_tol, cfg->sat_time_max);
     fw->beh.grip_lead = cfg->grip_lead;
     fw->beh.imu_cal = cfg->imu_cal;
+    fw->beh.id_apply = cfg->id_apply;
     rc_proto_init(&fw->proto, cfg->can_node);
     return RC_OK;
 }

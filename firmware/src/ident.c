@@ -17,11 +17,10 @@
 
 static void basis(const rc_ident_t *id, const rc_joint_t *s, float e[4])
 {
-    float s1, c1, s2, c2, s12, c12;
+    float s1, c1, s2, c2;
     rc_sincosf(s->th1, &s1, &c1);
     rc_sincosf(s->th2, &s2, &c2);
-    rc_sincosf(s->th1 + s->th2, &s12, &c12);
-    (void)s1; (void)s2; (void)s12;
+    const float c12 = c1 * c2 - s1 * s2;
     const float w1 = s->dth1, w2 = s->dth2;
     e[0] = 0.5f * w1 * w1;
     e[1] = w1 * w2 + 0.5f * w2 * w2;

@@ -82,9 +82,20 @@ void rc_dyn_bias(const rc_dyn_t *d, const rc_joint_t *s, float *n1, float *n2)
 
 void rc_dyn_accel(const rc_dyn_t *d, const rc_joint_t *s, float tau, float *ddth1, float *ddth2)
 {
-    float d11, d12, d22, n1, n2;
-    rc_dyn_mass(d, s->th2, &d11, &d12, &d22);
-    rc_dyn_bias(d, s, &n1, &n2);
+    /* rc_dyn_mass and rc_dyn_bias with two sincos instead of four sines and cosines (the estimator runs this
+     * every tick): sin(th1 + th2) by its sum formula; no gravity terms in flight */
+    float s2, c2;
+    rc_sincosf(s->th2, &s2, &c2);
+    const float d11 = d->A + 2.0f * d->B * c2, d12 = d->C + d->B * c2, d22 = d->C;
+    float g1 = 0.0f, g12 = 0.0f;
+    if (d->W4 != 0.0f || d->W5 != 0.0f) {
+        float s1, c1;
+        rc_sincosf(s->th1, &s1, &c1);
+        g12 = d->g * d->W5 * (s1 * c2 + c1 * s2);
+        g1 = d->g * d->W4 * s1;
+    }
+    const float n1 = -d->B * s2 * s->dth2 * (2.0f * s->dth1 + s->dth2) + g1 + g12;
+    const float n2 = d->B * s2 * s->dth1 * s->dth1 + g12;
     const float det = d11 * d22 - d12 * d12;
     const float r1 = -n1, r2 = tau - n2;
     *ddth1 = (d22 * r1 - d12 * r2) / det;

@@ -185,7 +185,7 @@ static void js_from_est(rc_behaviour_t *b)
     }
     if (b->air) /* continuous through somersaults */
         j.th1 = b->th1_prev + rc_wrap_pi(j.th1 - b->th1_prev);
-    else
+    else if (j.th1 > PI_F || j.th1 < -PI_F) /* (the wrap's floor only when it is needed: the tick budget) */
         j.th1 = rc_wrap_pi(j.th1);
     b->th1_prev = j.th1;
     b->js = j;
@@ -334,6 +334,8 @@ static void land_update(rc_behaviour_t *b)
 static float friction_comp(const rc_behaviour_t *b)
 {
     const float w = b->js.dth2;
+    if (b->fric_cc == 0.0f)   /* none identified (or none there): no tanh to pay for */
+        return b->fric_cv * w;
     return b->fric_cv * w + b->fric_cc * rc_tanhf(w / FRIC_EPS);
 }
 
@@ -356,7 +358,7 @@ static void identify(rc_behaviour_t *b)
         const float d = fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f);
         off = d > off ? d : off;
     }
-    if (off < ID_APPLY_MIN)
+    if (!b->id_apply || off < ID_APPLY_MIN)
         return;
     rc_model_t m, sw;
     if (!rc_ident_robot(&b->id_est, &b->model[b->holding], &m, &sw))
@@ -417,6 +419,8 @@ static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
     b->b = plan->b;
     start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);
     rc_pump_reset(&b->pump, b->energy);
+    if (b->t - b->t_id >= ID_EVERY)
+        b->t_id = b->t - 0.5f * ID_EVERY;   /* not in the arming tick (the tick budget): half a second on */
     /* the cap: a margin above the target for the swing's own energy wobble, below going over the bar */
     b->e_cap = plan->e_pump + (0.1f * plan->e_pump > 1.0f ? 0.1f * plan->e_pump : 1.0f);
     if (b->e_cap > E_CAP_TOP * barrier)
@@ -670,10 +674,11 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
     if (tau > TAU_MAX) tau = TAU_MAX;
     if (tau < -TAU_MAX) tau = -TAU_MAX;
     b->sat_time = fabsf(tau) >= TAU_MAX ? b->sat_time + b->period : 0.0f;
-    if (sane && !b->air && !b->landing && b->phase != RC_PHASE_FAULT) { /* a row of the identification: on a
-                                                            * bar, not landing (near the top the drive's speed
-                                                            * limit is not in the model), the torque
-                                                            * that acted over the last tick */
+    if (sane && !b->air && !b->landing && b->phase != RC_PHASE_FAULT && b->phase != RC_PHASE_HANG
+        && b->t_phase != b->t) { /* a row of the identification: on a bar, swinging (hanging still excites
+                                  * nothing), not landing (near the top the drive's speed limit is not in the
+                                  * model), not in a tick that changed phase (the tick budget), the torque that
+                                  * acted over the last tick */
         const float tp = b->tau > TAU_MAX ? TAU_MAX : (b->tau < -TAU_MAX ? -TAU_MAX : b->tau);
         const rc_joint_t raw = raw_joint(b, in);
         rc_ident_tick(&b->ident, &raw, tp, b->period);

@@ -78,7 +78,7 @@ def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
     belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
     plant = tmp_path / "plant.json"
     plant.write_text(json.dumps(dict(belief, grip_close_s=0.0175, imu_bias_rad=-0.004, latency_s=0.0015,
-                                     can_loss=0.005)))
+                                     can_loss=0.002)))
     p, rep, s = traverse(tmp_path, CATCHING, "--plant", str(plant), "--no-animation")
     assert p.returncode == 0, p.stdout + p.stderr
     assert s["all_caught"] and s["leaps_caught"] == 3

@@ -33,6 +33,7 @@ typedef struct {
     rc_ident_t ident;
     rc_ident_est_t id_est;
     bool id_applied;
+    bool id_apply;            /* a trusted estimate may replace the models (rc_config_t.id_apply) */
     float t_id;               /* last solve */
     float fric_cv, fric_cc;   /* shoulder friction compensated: N m s/rad, N m */
     int bias_n;

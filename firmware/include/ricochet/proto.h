@@ -15,7 +15,8 @@ struct rc_fw;
 
 #define RC_PROTO_QUEUE 16u        /* answers waiting for a transmit slot */
 #define RC_PROTO_FAST_S 0.010f    /* Status, TelAngles, TelDrive: 100 Hz, and at once on a phase change */
-#define RC_PROTO_SLOW_S 0.100f    /* TelRelease, Heartbeat: 10 Hz */
+#define RC_PROTO_SLOW_S 0.100f    /* TelRelease, Heartbeat: 10 Hz; TelIdent, TelIdentFit: 10 Hz, half a period
+                                   * later (the tick budget: not all four frames' encoding in one tick) */
 /* The flow control the robot grants a plan download. Default: block size 0 and STmin 0, the whole container after
  * the first frame (one round trip; the port queues what a tick cannot take: the SIL's endpoint and a socket do).
  * A port whose CAN controller cannot hold a burst until the next tick (bxCAN: a 3-frame FIFO read once per tick)
@@ -55,7 +56,7 @@ typedef struct {
     rc_can_frame_t queue[RC_PROTO_QUEUE];
     uint8_t q_head, q_n;
     bool streaming;
-    float next_fast, next_slow;
+    float next_fast, next_slow, next_ident;
     uint8_t last_phase;           /* phase in the last Status sent */
     uint8_t hb_counter;
     uint8_t rx_errors, rx_ignored, tx_dropped;   /* saturating counters */

@@ -270,16 +270,13 @@ static void stream_fast(const rc_proto_t *p, const struct rc_fw *fw, rc_outputs_
     emit(out, done(&b));
 }
 
-#define SLOW_FRAMES 4u   /* TelRelease, TelIdent, TelIdentFit, Heartbeat: stream_slow needs this much room */
+#define SLOW_FRAMES 2u   /* TelRelease, Heartbeat: stream_slow needs this much room */
+#define IDENT_FRAMES 2u  /* TelIdent, TelIdentFit: stream_ident */
 
-static void stream_slow(rc_proto_t *p, const struct rc_fw *fw, float t, rc_outputs_t *out)
+static void stream_ident(const rc_proto_t *p, const struct rc_fw *fw, rc_outputs_t *out)
 {
     const rc_telemetry_t *tel = &fw->tel;
     builder_t b;
-    frame_new(&b, RC_MSG_TEL_RELEASE, p->node);
-    for (unsigned i = 0; i < 4u; i++)
-        putf(&b, RC_TEL_RELEASE_ERR_THETA1 + i, tel->release_err[i]);
-    emit(out, done(&b));
     frame_new(&b, RC_MSG_TEL_IDENT, p->node);
     putf(&b, RC_TEL_IDENT_A, tel->id_A);
     putf(&b, RC_TEL_IDENT_C, tel->id_C);
@@ -292,6 +289,16 @@ static void stream_slow(rc_proto_t *p, const struct rc_fw *fw, float t, rc_outpu
     putf(&b, RC_TEL_IDENT_FIT_SE_REL, tel->id_se_rel);
     put(&b, RC_TEL_IDENT_FIT_TRUSTED, tel->id_trusted);
     put(&b, RC_TEL_IDENT_FIT_APPLIED, tel->id_applied);
+    emit(out, done(&b));
+}
+
+static void stream_slow(rc_proto_t *p, const struct rc_fw *fw, float t, rc_outputs_t *out)
+{
+    const rc_telemetry_t *tel = &fw->tel;
+    builder_t b;
+    frame_new(&b, RC_MSG_TEL_RELEASE, p->node);
+    for (unsigned i = 0; i < 4u; i++)
+        putf(&b, RC_TEL_RELEASE_ERR_THETA1 + i, tel->release_err[i]);
     emit(out, done(&b));
     frame_new(&b, RC_MSG_HEARTBEAT, p->node);
     put(&b, RC_HEARTBEAT_COUNTER, p->hb_counter++);
@@ -356,6 +363,7 @@ void rc_proto_tx(rc_proto_t *p, struct rc_fw *fw, float t, rc_outputs_t *out)
         p->streaming = true;
         p->next_fast = t;
         p->next_slow = t;
+        p->next_ident = t + 0.5f * RC_PROTO_SLOW_S;
     }
     const uint8_t phase = (uint8_t)rc_fw_phase(fw);
     if (phase != p->last_phase)
@@ -370,5 +378,11 @@ void rc_proto_tx(rc_proto_t *p, struct rc_fw *fw, float t, rc_outputs_t *out)
         p->next_slow += RC_PROTO_SLOW_S;
         if (p->next_slow < t)
             p->next_slow = t + RC_PROTO_SLOW_S;
+    }
+    if (t + half >= p->next_ident && room(out, IDENT_FRAMES)) {
+        stream_ident(p, fw, out);
+        p->next_ident += RC_PROTO_SLOW_S;
+        if (p->next_ident < t)
+            p->next_ident = t + RC_PROTO_SLOW_S;
     }
 }

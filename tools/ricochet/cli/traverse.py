@@ -43,7 +43,8 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
 # the robot's answers that mean a frame of the download was lost on the way (ISO-TP sequence broken, the
 # transfer timed out, a CRC spoiled), not that the plan is bad: the download is made again
 TRANSPORT_REASONS = ("ERR_SEQUENCE", "ERR_TIMEOUT", "ERR_CRC", "ERR_LENGTH")
-TRANSPORT_RETRIES = 6
+TRANSPORT_RETRIES = 10   # per plan: at 0.5 % loss each way a 1108 B download (~170 frames) gets through 43 % of
+#                          the time, so 10 tries fail once in ~300 plans
 PHASES = sil.PHASES
 FAULTS = ("NONE", "MISSED_CATCH", "NO_PLAN", "SENSOR", "SATURATION", "OVERRUN")
 
@@ -178,15 +179,16 @@ class Follower:
         self.events = []             # (robot time, text): downloads, arms, phase changes
         self.failure = None          # (leap index, reason) when the robot refused a plan or an arm
         self.download_ms = []
-        self.retries = 0             # transport failures (a lost frame) retried so far, all plans and arms
+        self.retries = {}            # (what, leap) -> transport failures (a lost frame) retried so far
 
     def _retry(self, i, what, e):
         """A lost frame spoils a download (ERR_SEQUENCE, ERR_TIMEOUT at the robot, or no answer here) or an arm
         (no answer): the robot kept its previous good state, so the same request is simply made again, up to
-        TRANSPORT_RETRIES times in a traverse. True when it will be retried."""
-        if self.retries >= TRANSPORT_RETRIES:
+        TRANSPORT_RETRIES times per plan and request. True when it will be retried."""
+        n = self.retries.get((what, i), 0)
+        if n >= TRANSPORT_RETRIES:
             return False
-        self.retries += 1
+        self.retries[(what, i)] = n + 1
         self._event(f"{what} {i + 1} again after a transport failure ({e})")
         return True
 
