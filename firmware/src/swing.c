@@ -31,6 +31,8 @@ void rc_pump_cfg_default(rc_pump_cfg_t *c)
     c->hyst_rel = 0.1f;
     c->gamma = 0.7f;
     c->gain0 = 0.5f;
+    c->a_learn = 0.05f;
+    c->loss_max = 2.0f;
     c->e_tol = 0.15f;
     c->eps_rel = 0.5f;
     c->eps_min = 0.05f;
@@ -44,6 +46,7 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->e_ext = energy_now;
     p->e_prev = energy_now;
     p->gain = 0.0f;
+    p->loss = 0.0f;
     p->prev_p1 = 0.0f;
     p->kick_t = 0.0f;
     p->amp = 0.0f;
@@ -58,17 +61,40 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
 
 static float clampf(float x, float lo, float hi) { return x > hi ? hi : (x < lo ? lo : x); }
 
-/* Amplitude for the next half-swing: the swing's energy grows by a factor (1 + gain A) per half-swing
- * (measured: ~1.5-2 per rad), so aim at the fraction gamma of the remaining log-ratio. */
+/* Amplitude for the next half-swing. Model of one half-swing: E' = E (1 + gain A) - loss. The growth (measured:
+ * ~1.5-2 per rad) is aimed at the fraction gamma of the remaining log-ratio; the loss is friction's share
+ * (the bar's own friction no shoulder torque can cancel), paid on top. Without it the pump stalls where a small
+ * amplitude's growth just covers the loss, short of the target. */
 static float next_amp(const rc_pump_t *p, const rc_pump_cfg_t *c, float e_target)
 {
-    if (fabsf(e_target - p->e_ext) <= c->e_tol)
+    if (fabsf(e_target - p->e_ext) <= c->e_tol && p->loss <= 0.0f)
         return 0.0f;
     const float e = p->e_ext > c->e_rest ? p->e_ext : c->e_rest;
-    const float ratio = rc_powf((e_target > 0.0f ? e_target : c->e_rest) / e, c->gamma);
+    const float ratio = fabsf(e_target - p->e_ext) <= c->e_tol
+                            ? 1.0f : rc_powf((e_target > 0.0f ? e_target : c->e_rest) / e, c->gamma);
     /* damp gently from big swings (their torques are large), firmly once the swing is small */
     const float damp = p->e_ext > c->e_damp ? c->a_damp : c->a_max;
-    return clampf((ratio - 1.0f) / p->gain, -damp, c->a_max);
+    return clampf((ratio - 1.0f + p->loss / e) / p->gain, -damp, c->a_max);
+}
+
+/* The last half-swing, from e_prev to e_ext at amplitude amp, refits E' = E (1 + gain A) - loss. A big amplitude
+ * teaches the gain, given the loss; a small one, or one whose change the smallest gain cannot explain, the loss
+ * (friction's share, paid on top of the growth). */
+static void learn(rc_pump_t *p, const rc_pump_cfg_t *c)
+{
+    const float g_min = 0.3f, g_max = 4.0f;
+    if (fabsf(p->amp) > c->a_learn) {
+        const float gm = ((p->e_ext + p->loss) / p->e_prev - 1.0f) / p->amp;
+        if (gm >= g_min || p->amp < 0.0f || p->e_ext < c->e_damp) {
+            p->gain = 0.5f * (p->gain + clampf(gm, g_min, g_max));
+            return;
+        }
+        p->gain = 0.5f * (p->gain + g_min);
+    }
+    if (p->e_ext < c->e_damp) /* a small swing's friction is small: leave it */
+        return;
+    const float lm = p->e_prev * (1.0f + p->gain * p->amp) - p->e_ext;
+    p->loss = clampf(0.5f * (p->loss + lm), 0.0f, c->loss_max);
 }
 
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
@@ -86,6 +112,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         p->e_ext = energy;
         p->e_prev = energy;
         p->gain = c->gain0;
+        p->loss = 0.0f;
         p->amp = next_amp(p, c, e_target);
         p->at_target = p->amp == 0.0f;
         if (energy < c->e_rest && e_target > energy)
@@ -105,10 +132,8 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         /* on the constraint theta1' = theta2' = 0 here: E is the swing's level */
         p->e_prev = p->e_ext;
         p->e_ext = energy;
-        if (fabsf(p->amp) > 0.05f && p->e_prev > c->e_rest) { /* learn the pumping gain of the last half-swing */
-            const float gm = clampf((p->e_ext / p->e_prev - 1.0f) / p->amp, 0.3f, 4.0f);
-            p->gain = 0.5f * (p->gain + gm);
-        }
+        if (p->e_prev > c->e_rest)
+            learn(p, c);
         p->amp = next_amp(p, c, e_target);
         p->at_target = fabsf(e_target - p->e_ext) <= c->e_tol;
         p->eps = c->eps_rel * p->peak;

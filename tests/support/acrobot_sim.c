@@ -15,6 +15,7 @@ void sim_init(acrobot_sim_t *s)
     s->par[0] = a;
     s->par[1] = b;
     s->tau_max = RC_ROBOT_TAU_MAX;
+    s->bar_viscous = 0.0;
     s->grip_cmd[0] = true;
     s->catch_tol = 0.02;
     s->nbars = 1;
@@ -38,7 +39,7 @@ void sim_set_state(acrobot_sim_t *s, double th1, double th2, double dth1, double
 }
 
 /* Hanging: the paper's (1)-(2) written out directly. */
-static void hang_accel(const sim_params_t *p, const double x[4], double tau, double a[2])
+static void hang_accel(const sim_params_t *p, const double x[4], double tau, double bar_c, double a[2])
 {
     const double w1 = p->I1 + p->m1 * p->lc1 * p->lc1 + p->m2 * p->l1 * p->l1;
     const double w2 = p->I2 + p->m2 * p->lc2 * p->lc2, w3 = p->m2 * p->l1 * p->lc2;
@@ -47,7 +48,7 @@ static void hang_accel(const sim_params_t *p, const double x[4], double tau, dou
     const double d11 = w1 + w2 + 2 * w3 * c2, d12 = w2 + w3 * c2, d22 = w2;
     const double h1 = -w3 * x[3] * s2 * (2 * x[2] + x[3]), h2 = w3 * x[2] * x[2] * s2;
     const double f1 = w4 * p->g * sin(x[0]) + w5 * p->g * sin(x[0] + x[1]), f2 = w5 * p->g * sin(x[0] + x[1]);
-    const double r1 = -h1 - f1, r2 = tau - h2 - f2, det = d11 * d22 - d12 * d12;
+    const double r1 = -h1 - f1 - bar_c * x[2], r2 = tau - h2 - f2, det = d11 * d22 - d12 * d12;
     a[0] = (d22 * r1 - d12 * r2) / det;
     a[1] = (d11 * r2 - d12 * r1) / det;
 }
@@ -79,7 +80,7 @@ static void deriv(const acrobot_sim_t *s, const double x[4], double tau, double 
     if (s->flying)
         fly_accel(&s->par[s->frame], x, tau, a);
     else
-        hang_accel(&s->par[s->frame], x, tau, a);
+        hang_accel(&s->par[s->frame], x, tau, s->bar_viscous, a);
     dx[0] = x[2]; dx[1] = x[3]; dx[2] = a[0]; dx[3] = a[1];
 }
 

@@ -19,6 +19,7 @@ typedef struct {
 typedef struct {
     sim_params_t par[2];    /* [0]: seen from gripper a (robot.json), [1]: seen from gripper b (swapped) */
     double tau_max;
+    double bar_viscous;     /* N m s/rad: friction at the holding gripper, -c theta1' (0 after sim_init) */
     int frame;              /* 0: coordinates with link a as link 1, 1: with link b */
     bool flying;
     double px, py;          /* hanging: pivot (holding gripper) in the world */

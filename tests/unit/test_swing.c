@@ -106,16 +106,21 @@ static float noise(float amp)
 
 static float noise_ang, noise_rate;
 static double th1_max;
+static double bar_c;          /* the plant's friction at the bar, N m s/rad */
+static float loss_max = -1.0f; /* >= 0: overrides the pump's largest believed loss */
 
 static pump_result_t pump_from_rest(float e_target, float e_cap)
 {
     acrobot_sim_t s;
     sim_init(&s);
+    s.bar_viscous = bar_c;
     rc_model_t m;
     rc_model_init(&m, false);
     const rc_gains_t g = {400.0f, 40.0f};
     rc_pump_cfg_t c;
     rc_pump_cfg_default(&c);
+    if (loss_max >= 0.0f)
+        c.loss_max = loss_max;
     rc_pump_t p;
     rc_pump_reset(&p, 0.0f);
     pump_result_t res = {-1, 0, 0, 0, 0, 0};
@@ -163,6 +168,35 @@ static void test_pump_reaches_target(void **st)
         assert_true(r.rate_max <= RC_ROBOT_RATE_MAX);
         assert_true(r.th2_max <= RC_ROBOT_THETA2_MAX);
     }
+}
+
+/* Friction at the bar, which no shoulder torque cancels, takes energy every half-swing: the pump learns that
+ * loss and still meets its target (a pump that only learns its gain stalls short of it, where a small
+ * amplitude's growth just covers the loss). Up to 2.5x the realistic profile's 0.02 N m s/rad. */
+static void test_pump_against_bar_friction(void **st)
+{
+    (void)st;
+    const double cs[] = {0.01, 0.02, 0.05};
+    const float targets[] = {15.0f, 28.0f, 34.0f};
+    for (unsigned i = 0; i < 3; i++)
+        for (unsigned j = 0; j < 3; j++) {
+            bar_c = cs[i];
+            const float et = targets[j], cap = et + 0.1f * et;
+            const pump_result_t r = pump_from_rest(et, cap);
+            printf("bar friction %.2f N m s/rad, pump to %.0f J: reached %.3f J at %.2f s, peak %.2f J\n", cs[i],
+                   (double)et, r.e_final, r.t_reach, r.e_max);
+            assert_true(r.t_reach > 0 && r.t_reach < 40.0);
+            near(r.e_final, et, 0.15 + 1e-3);
+            assert_true(r.e_max <= (double)cap);
+        }
+    /* the same pump believing in no loss stalls */
+    bar_c = 0.02;
+    loss_max = 0.0f;
+    const pump_result_t r0 = pump_from_rest(34.0f, 37.4f);
+    loss_max = -1.0f;
+    bar_c = 0.0;
+    printf("without the loss term: %s\n", r0.t_reach < 0 ? "never reached 34 J in 60 s" : "reached");
+    assert_true(r0.t_reach < 0);
 }
 
 /* With sensor noise the pump still finds its extremes (no chatter at p1 = 0) and never goes over the bar:
@@ -404,6 +438,7 @@ int main(void)
         cmocka_unit_test(test_pump_cap),
         cmocka_unit_test(test_barrier_matches_potential),
         cmocka_unit_test(test_pump_with_noise),
+        cmocka_unit_test(test_pump_against_bar_friction),
         cmocka_unit_test(test_pump_damps),
         cmocka_unit_test(test_land_removes_energy),
         cmocka_unit_test(test_land_periodic_bounded),

@@ -38,6 +38,8 @@ typedef struct {
     float e_damp;     /* J */
     float gamma;      /* fraction of the remaining log energy ratio to aim at per half-swing */
     float gain0;      /* initial guess of the growth per half-swing per rad of amplitude */
+    float a_learn;    /* rad: a half-swing of a larger amplitude teaches the gain, a smaller one the loss */
+    float loss_max;   /* J: the largest loss per half-swing the pump believes in */
     float e_tol;      /* J: the target counts as reached within this */
     float eps_rel;    /* width of the tanh as a fraction of the last half-swing's peak |p1| */
     float eps_min;    /* smallest width (swings from near rest), kg m^2/s */
@@ -52,6 +54,7 @@ typedef struct {
     float e_ext;      /* energy at the last extreme of the swing (p1 = 0): the swing's energy level */
     float e_prev;     /* the one before */
     float gain;       /* learned growth per half-swing per rad of amplitude */
+    float loss;       /* J: learned energy lost per half-swing to friction the pump cannot see (bar, joints) */
     float prev_p1;    /* previous p1 (momentum about the bar) */
     float kick_t;     /* time left of the kick, s */
     float amp;        /* amplitude in use (changes only at an extreme, where tanh ~ 0) */
