@@ -12,8 +12,8 @@
  * a model a little off) keep the estimate on the sample; 2 mrad / 0.05 rad/s of IMU noise or a differenced
  * 14-bit encoder turn the gains down to a few per cent, where the model's prediction carries the state. */
 static const rc_obs_chan_t DEFAULTS[2] = {
-    {0.0f, 0.0f, 0.1f, 0.002f, 0.3f, 0.0f, 0.0f},
-    {0.0f, 0.0f, 0.5f, 0.05f, 0.3f, 0.0f, 0.0f},
+    {0.0f, 0.0f, 0.1f, 0.002f, 1.0f, 0.0f, 0.0f, 0.0f},
+    {0.0f, 0.0f, 0.5f, 0.05f, 1.0f, 0.0f, 0.0f, 0.0f},
 };
 #define VA0 (5e-4f * 5e-4f)   /* rad^2: angle innovation variance at which the angle gains halve */
 #define VR0 (0.02f * 0.02f)   /* (rad/s)^2: the same for the rate gain */
@@ -24,12 +24,19 @@ void rc_est_init(rc_est_t *e)
     e->ch[0] = DEFAULTS[0];
     e->ch[1] = DEFAULTS[1];
     e->init = false;
+    e->acc_fresh = true;
+}
+
+void rc_est_new_dynamics(rc_est_t *e)
+{
+    e->acc_fresh = true;
 }
 
 void rc_est_take_rates(rc_est_t *e, const float z[4])
 {
     e->ch[0].rate = z[1];
     e->ch[1].rate = z[3];
+    e->acc_fresh = true;
 }
 
 void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, float dt)
@@ -38,14 +45,21 @@ void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, f
         for (int i = 0; i < 2; i++) {
             e->ch[i].ang = z[2 * i] + z[2 * i + 1] * age;
             e->ch[i].rate = z[2 * i + 1] + acc[i] * age;
+            e->ch[i].acc_prev = acc[i];
         }
         e->init = true;
+        e->acc_fresh = false;
         return;
     }
     for (int i = 0; i < 2; i++) {
         rc_obs_chan_t *c = &e->ch[i];
-        c->ang += (c->rate + 0.5f * acc[i] * dt) * dt;
-        c->rate += acc[i] * dt;
+        /* acc[i] is the acceleration at the start of this tick; with the one before it, its change over the
+         * tick (second order); the old dynamics' acceleration is no guide across a release or an impact */
+        const float ap = e->acc_fresh ? acc[i] : c->acc_prev;
+        const float am = 1.5f * acc[i] - 0.5f * ap;
+        c->acc_prev = acc[i];
+        c->ang += (c->rate + dt * (acc[i] * (1.0f / 6.0f) + am * (1.0f / 3.0f))) * dt;
+        c->rate += am * dt;
         /* what the sensor saw, age ago, according to the estimate */
         const float ang_then = c->ang - (c->rate - 0.5f * acc[i] * age) * age;
         const float rate_then = c->rate - acc[i] * age;
@@ -58,6 +72,7 @@ void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, f
              * set down by hand); the sample is the best estimate */
             c->ang = z[2 * i] + z[2 * i + 1] * age;
             c->rate = z[2 * i + 1] + acc[i] * age;
+            c->acc_prev = acc[i];
             continue;
         }
         c->va += V_EMA * (ea * ea - c->va);
@@ -66,4 +81,5 @@ void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, f
         c->ang += sa * c->ka * ea;
         c->rate += sa * c->kb * ea / dt + sr * c->kc * er;
     }
+    e->acc_fresh = false;
 }

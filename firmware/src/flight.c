@@ -21,6 +21,7 @@
 #define SCAN_TRIGGER 0.005f /* m: a stalled solve predicting a bigger miss than this scans */
 #define SCANS_MAX 2u
 #define DF_MAX 1.0f         /* rad: largest correction of theta2 at the catch (and of the tuck) */
+#define SNAP_WINDOW 0.15f   /* s: this close to the catch, T is held on the jaws' grid */
 
 /* The correction on the whole flight, anchored at release: from (dc, ddc) at t = 0 to df with zero rate at T,
  * plus a mid-flight tuck bp sin^2(pi s), s = t / T: value, rate, acceleration at t. Zero parameters and a
@@ -87,6 +88,21 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->frozen = false;
     f->dist_prev = -1.0f; /* none yet */
     f->updates = 0u;
+    f->grid = 0.0f;
+    f->lead = 0.0f;
+}
+
+void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead)
+{
+    f->grid = grid > 0.0f ? grid : 0.0f;
+    f->lead = lead > 0.0f ? lead : 0.0f;
+}
+
+/* The catch time on the jaws' grid nearest T: a tick misses a tip passing at 8 m/s by up to 8 mm. */
+static float snap_T(const rc_flight_t *f, float T)
+{
+    const float n = floorf((T - f->lead) / f->grid + 0.5f);
+    return f->lead + n * f->grid;
 }
 
 void rc_flight_ref(const rc_flight_t *f, const rc_table_t *tab, float t, float *th2, float *dth2, float *ddth2)
@@ -232,6 +248,16 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
     }
     for (int i = 0; i < 3; i++)
         A[i][i] = A[i][i] * (1.0f + f->lam) + 1e-9f;
+    float dT = 0.0f;
+    if (f->grid > 0.0f && p0[0] - t < SNAP_WINDOW) {
+        /* near the catch: T moves onto the grid, (Delta_f, tuck) take the rest (the row for T fixes its step) */
+        dT = snap_T(f, p0[0]) - p0[0];
+        for (int r = 1; r < 3; r++) {
+            A[r][3] -= A[r][0] * dT;
+            A[r][0] = 0.0f;
+        }
+        A[0][0] = 1.0f; A[0][1] = 0.0f; A[0][2] = 0.0f; A[0][3] = dT;
+    }
     for (int c = 0; c < 3; c++) {
         const float piv = A[c][c];
         if (!(piv > 0.0f))
@@ -267,7 +293,8 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
     if (bpn < -DF_MAX) bpn = -DF_MAX;
     const rc_vec2_t e = rc_flight_predict(f, m, tab, s, t, Tn, dfn, bpn);
     const float miss = sqrtf(e.x * e.x + e.y * e.y);
-    if (miss < f->pred_miss) {
+    /* the step onto the grid is taken even if the miss it predicts is a little larger: T is no longer free */
+    if (miss < f->pred_miss || (dT != 0.0f && Tn == snap_T(f, Tn))) {
         f->T = Tn; f->df = dfn; f->bp = bpn;
         f->e0 = e;
         f->pred_miss = miss;

@@ -20,7 +20,6 @@
 #define CATCH_WINDOW 0.1f    /* s after the predicted catch time before a miss is declared */
 #define E_CAP_FRAC 0.97f     /* e_pump above this fraction of the over-the-bar energy is refused */
 #define E_CAP_TOP 0.99f      /* the pump's hard cap is never above this fraction of it */
-#define RATE_GAIN 0.1f       /* take-off rate observer: weight of each new rate measurement */
 #define CLOSE_FRAC 0.75f      /* close at this fraction of catch_tol: the estimate of the tip is a few mm off */
 #define STALL_TIME 0.05f     /* s into the take-off after which theta1' <= 0 counts as a stall */
 #define RATE_ABSURD (2.0f * (float)RC_ROBOT_RATE_MAX)
@@ -431,14 +430,16 @@ static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
 static void release(rc_behaviour_t *b)
 {
     const rc_plan_t *p = &b->leap;
-    /* the release state: measured angles, observer rates (the CoM parabola is fixed by them) */
-    b->js.dth1 = b->rate_f[0];
-    b->js.dth2 = b->rate_f[1];
+    /* the release state is the estimate's (the CoM parabola is fixed by it); from here on the flight's dynamics */
+    rc_est_new_dynamics(&b->est);
     b->release_err[0] = b->js.th1 - p->theta10;
     b->release_err[1] = b->js.th2 - p->theta20;
     b->release_err[2] = b->js.dth1 - p->dtheta10;
     b->release_err[3] = b->js.dth2 - p->dtheta20;
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
+    if (b->grip_lead > 0.0f) /* the jaws close on the tick grid, their closing time after the command */
+        rc_flight_set_catch_grid(&b->flight, b->period, b->jaw_time[1 - b->holding] > 0.0f
+                                                            ? b->jaw_time[1 - b->holding] : b->grip_lead);
     b->t_release = b->t;
     b->air = true;
     b->th1_prev = b->js.th1;
@@ -548,10 +549,6 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
             start_blend(b, phi, dphi, BLEND_TB);
             enter(b, RC_PHASE_TAKEOFF);
-            b->rate_f[0] = b->js.dth1;
-            b->rate_f[1] = b->js.dth2;
-            b->acc_f[0] = b->acc_f[1] = 0.0f;
-            b->acc_p[0] = b->acc_p[1] = 0.0f;
             tau = takeoff_torque(b);
         }
         break;
@@ -562,12 +559,6 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             tau = swing_torque(b, 0.0f, b->e_top);
             break;
         }
-        /* rate observer: predict with the model's accelerations (Adams-Bashforth 2 over the last two ticks, so
-         * the whip's fast-changing acceleration leaves no lag), correct with the sensors */
-        b->rate_f[0] += (1.5f * b->acc_f[0] - 0.5f * b->acc_p[0]) * b->period;
-        b->rate_f[1] += (1.5f * b->acc_f[1] - 0.5f * b->acc_p[1]) * b->period;
-        b->rate_f[0] += RATE_GAIN * (b->js.dth1 - b->rate_f[0]);
-        b->rate_f[1] += RATE_GAIN * (b->js.dth2 - b->rate_f[1]);
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
             release(b); /* a valid armed plan, checked just above */
             grip_hold = false;
@@ -582,15 +573,6 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             break;
         }
         tau = takeoff_torque(b);
-        {
-            rc_joint_t jf = b->js;
-            jf.dth1 = b->rate_f[0];
-            jf.dth2 = b->rate_f[1];
-            const float tc = tau > TAU_MAX ? TAU_MAX : (tau < -TAU_MAX ? -TAU_MAX : tau);
-            b->acc_p[0] = b->acc_f[0];
-            b->acc_p[1] = b->acc_f[1];
-            rc_dyn_accel(&b->model[b->holding].hang, &jf, tc, &b->acc_f[0], &b->acc_f[1]);
-        }
         break;
 
     case RC_PHASE_FLIGHT:
@@ -618,7 +600,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             b->flight.dist_prev = dist;
             const float lead = b->jaw_time[free_grip] > 0.0f ? b->jaw_time[free_grip] : b->grip_lead;
             const bool near = b->grip_lead <= 0.0f && dist < CLOSE_FRAC * b->catch_tol;
-            if (near || tf + lead >= b->flight.T)
+            if (near || tf + lead + 0.5f * b->period >= b->flight.T) /* the tick nearest T - lead */
                 enter(b, RC_PHASE_CATCH);
         }
         if (b->phase == RC_PHASE_CATCH) {

@@ -124,6 +124,8 @@ typedef struct {
     bool frozen;              /* no more corrections (too close to the catch or a fault) */
     float dist_prev;          /* measured tip-to-bar distance of the previous tick (closing decision) */
     unsigned updates;
+    float grid, lead;         /* s: jaws commanded on ticks of this period close lead later, so the catch
+                               * happens at lead + a whole number of ticks after release; 0: any time */
 } rc_flight_t;
 
 /* Start a flight from the measured release state s (model frame, gripper 1 on bar A at the origin).
@@ -132,6 +134,9 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
                      float d, float h, float tf);
 /* The reference theta2 at flight time t (table + correction): value, rate, acceleration. */
 void rc_flight_ref(const rc_flight_t *f, const rc_table_t *tab, float t, float *th2, float *dth2, float *ddth2);
+/* Jaws that close lead after a command given on a tick of period grid: near the catch the solve holds T on
+ * lead + a whole number of ticks (rc_flight_start sets no grid). */
+void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead);
 /* One tick of the in-flight re-solve (about one residual evaluation per tick). */
 void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,
                           float t);

@@ -15,11 +15,13 @@ typedef struct {
     float ang, rate;
     float ka, kb, kc;         /* gains at their largest */
     float va, vr;             /* running mean of the squared angle and rate innovations */
+    float acc_prev;           /* the model's acceleration a tick ago (the prediction's second order) */
 } rc_obs_chan_t;
 
 typedef struct {
     rc_obs_chan_t ch[2];   /* [0]: phi_a (IMU), [1]: q (encoder) */
     bool init;
+    bool acc_fresh;        /* acc_prev is from another dynamics (just released, just caught): not used once */
 } rc_est_t;
 
 /* Default gains (docs/control.md), no state yet: the first step takes the sample as it is. */
@@ -28,5 +30,8 @@ void rc_est_init(rc_est_t *e);
 void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, float dt);
 /* Rates taken from the sample as they are (after an impact, when the model's prediction does not hold). */
 void rc_est_take_rates(rc_est_t *e, const float z[4]);
+/* The dynamics changed (release: hanging -> flight): the next prediction does not extrapolate the old
+ * accelerations. */
+void rc_est_new_dynamics(rc_est_t *e);
 
 #endif

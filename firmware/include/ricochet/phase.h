@@ -68,7 +68,6 @@ typedef struct {
     float release_err[4];
     float correction, pred_miss;
     uint8_t leaps_done;
-    float rate_f[2], acc_f[2], acc_p[2]; /* take-off rate observer (release state): rates, model accelerations now and a tick ago */
     rc_est_t est;             /* the state estimate, sensor frame (estimate.h) */
     rc_joint_t js;            /* model-frame state of this tick, from the estimate */
     float energy;
