@@ -23,7 +23,7 @@ void rc_config_default(rc_config_t *cfg)
     cfg->sat_time_max = 0.2f;
     cfg->grip_lead = (float)RC_ROBOT_GRIP_CLOSE_S;
     cfg->imu_cal = 0.3f;
-    cfg->id_apply = false;
+    cfg->id_apply = true;
     cfg->can_node = 0u;
 }
 

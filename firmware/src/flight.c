@@ -21,6 +21,7 @@
 #define SCAN_TRIGGER 0.005f /* m: a stalled solve predicting a bigger miss than this scans */
 #define SCANS_MAX 2u
 #define DF_MAX 1.0f         /* rad: largest correction of theta2 at the catch (and of the tuck) */
+#define H_MODEL_REL 0.003f  /* relative error of the model's H (a belief a fraction of a per cent off) */
 #define SNAP_WINDOW 0.15f   /* s: this close to the catch, T is held on the jaws' grid */
 
 /* The correction on the whole flight, anchored at release: from (dc, ddc) at t = 0 to df with zero rate at T,
@@ -63,9 +64,19 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     const rc_vec2_t v = rc_model_com_vel(m, s);
     f->d = d; f->h = h;
     f->x0 = c.x; f->y0 = c.y; f->vx0 = v.x; f->vy0 = v.y;
+    f->x0m = c.x; f->y0m = c.y; f->vx0m = v.x; f->vy0m = v.y;
+    f->com_scale = 1.0f;
+    f->tip_a = m->tip_a;
+    f->tip_b = m->tip_b;
     f->g = m->g;
-    f->H = rc_model_momentum(m, s);
+    f->k = rc_model_fly_coef(m);
+    f->rel_k = f->k;
+    f->H = rc_fly_momentum(&f->k, s);
     f->nH = 1u;
+    for (int i = 0; i < 6; i++) f->fitN[i] = 0.0f;
+    for (int i = 0; i < 3; i++) f->fitr[i] = 0.0f;
+    f->fit_n = 0u;
+    f->fitted = false;
     f->rel = *s;
     f->H_rel = f->H;
     float y, dy, ddy;
@@ -90,6 +101,18 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->updates = 0u;
     f->grid = 0.0f;
     f->lead = 0.0f;
+    f->rate_var = 1e6f; /* unknown: the release rates move onto H */
+    f->ang_var = 1e-4f; /* unknown: 10 mrad, the fit hardly moves off the model */
+}
+
+void rc_flight_set_rate_var(rc_flight_t *f, float var)
+{
+    f->rate_var = var > 0.0f ? var : 0.0f;
+}
+
+void rc_flight_set_angle_var(rc_flight_t *f, float var)
+{
+    f->ang_var = var > 0.0f ? var : 0.0f;
 }
 
 void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead)
@@ -118,6 +141,7 @@ void rc_flight_ref(const rc_flight_t *f, const rc_table_t *tab, float t, float *
 rc_vec2_t rc_flight_predict(const rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,
                             float t, float T, float df, float bp)
 {
+    (void)m; /* the flight's own coefficients and lever arms (rc_flight_start copies them from m, the fits refine) */
     float y, dy, ddy, v, dv, ddv;
     const float tr = T - t;
     /* theta1(T) = theta1 + H/c1 int dt / (c2 + c3 cos theta2) - [F(theta2(T)) - F(theta2)]  (6) */
@@ -133,7 +157,7 @@ rc_vec2_t rc_flight_predict(const rc_flight_t *f, const rc_model_t *m, const rc_
             const float tn = t + ((float)i + 0.5f) * (1.0f / (float)RC_FLIGHT_NODES) * tr;
             rc_table_eval(tab, tn, &y, &dy, &ddy);
             v = corr_value(f, T, df, bp, tn / T, sn, c);
-            sum += 1.0f / (m->c2 + m->c3 * rc_cosf(y + v));
+            sum += 1.0f / (f->k.c2 + f->k.c3 * rc_cosf(y + v));
             const float sn1 = sn * cd + c * sd;
             c = c * cd - sn * sd;
             sn = sn1;
@@ -143,42 +167,155 @@ rc_vec2_t rc_flight_predict(const rc_flight_t *f, const rc_model_t *m, const rc_
             const float tn = t + ((float)i + 0.5f) * (1.0f / (float)RC_FLIGHT_NODES) * tr;
             rc_table_eval(tab, tn, &y, &dy, &ddy);
             corr_eval(f, T, df, bp, tn, &v, &dv, &ddv);
-            sum += 1.0f / (m->c2 + m->c3 * rc_cosf(y + v));
+            sum += 1.0f / (f->k.c2 + f->k.c3 * rc_cosf(y + v));
         }
     }
     rc_table_eval(tab, T, &y, &dy, &ddy);
     const float th2T = y + df;
-    const float th1T = s->th1 + f->H / m->c1 * sum * tr / (float)RC_FLIGHT_NODES -
-                       (rc_model_path_term(m, th2T) - rc_model_path_term(m, s->th2));
+    const float th1T = s->th1 + f->H / f->k.c1 * sum * tr / (float)RC_FLIGHT_NODES -
+                       (rc_fly_path_term(&f->k, th2T) - rc_fly_path_term(&f->k, s->th2));
     float xc, yc;
     com_at(f, T, &xc, &yc);
     float s1, c1, s12, c12;
     rc_sincosf(th1T, &s1, &c1);
     rc_sincosf(th1T + th2T, &s12, &c12);
-    rc_vec2_t e = {xc + m->tip_a * s1 + m->tip_b * s12 - f->d, yc - m->tip_a * c1 - m->tip_b * c12 - f->h};
+    rc_vec2_t e = {xc + f->tip_a * s1 + f->tip_b * s12 - f->d, yc - f->tip_a * c1 - f->tip_b * c12 - f->h};
     return e;
+}
+
+/* The flight's ratios b' = beta / alpha, g' = gamma / alpha with (parallel axes, u = 1 / M)
+ *   alpha = A - (P^2 + Q^2) u,  beta = Q (l1 - P u),  gamma = C - Q^2 u
+ * from the hanging model's A, C, P, Q: two equations linear in u, solved together by least squares. The CoM's
+ * offset from gripper 1 is (P e1 + Q e12) u: its scale against the model's is u M. */
+#define SCALE_RANGE 0.02f   /* a scale this far from 1 is not believed (the total mass is weighed) */
+#define SCALE_SE_MAX 0.001f /* largest standard error of a scale that is used */
+static float scale_of(const rc_model_t *m, float b1, float g1)
+{
+    const float A = m->hang.A, C = m->hang.C, P = m->P, Q = m->Q, S = P * P + Q * Q;
+    const float d1 = P * Q - b1 * S, n1 = Q * m->l1 - b1 * A;
+    const float d2 = Q * Q - g1 * S, n2 = C - g1 * A;
+    const float dd = d1 * d1 + d2 * d2;
+    return dd > 0.0f ? (d1 * n1 + d2 * n2) / dd * m->M : 0.0f;
+}
+
+/* The scale from the fitted ratios, taken only when its standard error (from the ratios' variances vb, vg)
+ * is small: a noisy flight keeps the model's scale. */
+static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1, float g1, float vb, float vg)
+{
+    const float sc = scale_of(m, b1, g1);
+    const float h = 1e-3f;
+    const float sb = (scale_of(m, b1 + h, g1) - sc) / h, sg = (scale_of(m, b1, g1 + h) - sc) / h;
+    const float var = sb * sb * vb + sg * sg * vg;
+    if (!(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var < SCALE_SE_MAX * SCALE_SE_MAX))
+        return;
+    f->com_scale = sc;
+    f->x0 = sc * f->x0m; f->y0 = sc * f->y0m;
+    f->vx0 = sc * f->vx0m; f->vy0 = sc * f->vy0m;
+    f->tip_a = m->l1 - sc * m->P / m->M;
+    f->tip_b = m->l2 - sc * m->Q / m->M;
+}
+
+/* The rotation in flight depends on the inertia ratios only: with H = c1 [(c2 + c3 cos) w1 + (c4 + c5 cos) w2]
+ * conserved and c3 = 2 c5, integrated over a window of the flight:
+ *   Delta theta1 = h Delta t - b' int cos(theta2) (2 dtheta1 + dtheta2) - g' Delta theta2,
+ * h = H / (c1 c2), b' = c5 / c2, g' = c4 / c2. The hanging identification leaves b', g' a few tenths of a per
+ * cent off, centimetres at the tip over a body turn of several radians; the flight measures them itself as the
+ * shoulder moves. Angles only (the raw samples): no rate's timing or differencing biases the rows, and the
+ * estimator's model does not colour them. A row per FIT_WIN ticks; from FIT_MIN_ROWS on, every row re-solves
+ * the 3 x 3 least squares with the model's b', g' as a prior of weight FIT_PRIOR. */
+#define FIT_WIN 16u
+#define FIT_MIN_ROWS 4u
+#define FIT_PRIOR_REL 0.02f /* the prior's spread: the model's ratios within about 2 % */
+#define FIT_VAR_MIN 1e-8f   /* rad^2: a row's error floor (float rounding, the trapezoid) */
+#define FIT_RANGE 0.15f     /* a fitted ratio this far (relative) from the model's is not believed */
+void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t *s, float dt)
+{
+    const float c = rc_cosf(s->th2);
+    if (f->fit_n == 0u) {
+        f->w_prev[0] = s->th1; f->w_prev[1] = s->th2; f->w_prev[2] = c;
+        f->w_acc[0] = f->w_acc[1] = f->w_acc[2] = 0.0f;
+        f->fit_n = 1u;
+        return;
+    }
+    const float d1 = rc_wrap_pi(s->th1 - f->w_prev[0]), d2 = s->th2 - f->w_prev[1];
+    f->w_acc[0] += d1;
+    f->w_acc[1] += d2;
+    f->w_acc[2] += 0.5f * (c + f->w_prev[2]) * (2.0f * d1 + d2);
+    f->w_prev[0] = s->th1; f->w_prev[1] = s->th2; f->w_prev[2] = c;
+    if (f->fit_n++ % FIT_WIN != 0u)
+        return;
+    const float x[3] = {(float)FIT_WIN * dt, -f->w_acc[2], -f->w_acc[1]}, y = f->w_acc[0];
+    f->w_acc[0] = f->w_acc[1] = f->w_acc[2] = 0.0f;
+    float *N = f->fitN;
+    N[0] += x[0] * x[0];
+    N[1] += x[1] * x[0]; N[2] += x[1] * x[1];
+    N[3] += x[2] * x[0]; N[4] += x[2] * x[1]; N[5] += x[2] * x[2];
+    for (int i = 0; i < 3; i++)
+        f->fitr[i] += x[i] * y;
+    if (f->fit_n < FIT_MIN_ROWS * FIT_WIN)
+        return;
+    const float b0 = f->rel_k.c5 / f->rel_k.c2, g0 = f->rel_k.c4 / f->rel_k.c2;
+    /* (N + prior) p = r + prior p0, Gaussian elimination on the symmetric 3 x 3; the prior's weight is a
+     * row's error variance (twice the angles' noise at each end) over the prior's own */
+    const float vrow = 2.0f * f->ang_var + FIT_VAR_MIN;
+    const float wb = vrow / (FIT_PRIOR_REL * FIT_PRIOR_REL * b0 * b0), wg = vrow / (FIT_PRIOR_REL * FIT_PRIOR_REL * g0 * g0);
+    float A[3][4] = {{N[0], N[1], N[3], f->fitr[0]},
+                     {N[1], N[2] + wb, N[4], f->fitr[1] + wb * b0},
+                     {N[3], N[4], N[5] + wg, f->fitr[2] + wg * g0}};
+    for (int col = 0; col < 3; col++) {
+        const float piv = A[col][col];
+        if (!(piv > 0.0f))
+            return;
+        for (int r = col + 1; r < 3; r++) {
+            const float fac = A[r][col] / piv;
+            for (int k = col; k < 4; k++)
+                A[r][k] -= fac * A[col][k];
+        }
+    }
+    const float p2 = A[2][3] / A[2][2];
+    const float p1 = (A[1][3] - A[1][2] * p2) / A[1][1];
+    const float p0 = (A[0][3] - A[0][1] * p1 - A[0][2] * p2) / A[0][0];
+    if (fabsf(p1 / b0 - 1.0f) > FIT_RANGE || fabsf(p2 / g0 - 1.0f) > FIT_RANGE)
+        return;
+    /* the ratios' variances: once h is eliminated, [[u11, u12], [u12, u22 + u12^2 / u11]] (from the
+     * elimination's upper triangle) is the marginal precision of (b', g'); vrow times its inverse's diagonal */
+    const float u11 = A[1][1], u12 = A[1][2], u22 = A[2][2];
+    const float s22 = u22 + u12 * u12 / u11, det2 = u11 * s22 - u12 * u12;
+    const float vb = det2 > 0.0f ? vrow * s22 / det2 : 1.0f, vg = det2 > 0.0f ? vrow * u11 / det2 : 1.0f;
+    f->k.c5 = p1 * f->k.c2;
+    f->k.c3 = 2.0f * f->k.c5;
+    f->k.c4 = p2 * f->k.c2;
+    f->H = p0 * f->k.c1 * f->k.c2;
+    f->fitted = true;
+    com_scale_from_ratios(f, m, p1, p2, vb, vg);
 }
 
 void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,
                           float t)
 {
-    /* H is conserved in flight: average its measurements against sensor noise */
-    const float Hm = rc_model_momentum(m, s);
+    /* H is conserved in flight: average its measurements against sensor noise (until the fit takes over) */
+    const float Hm = rc_fly_momentum(&f->k, s);
     f->nH++;
-    f->H += (Hm - f->H) / (float)f->nH;
+    if (!f->fitted)
+        f->H += (Hm - f->H) / (float)f->nH;
     if (f->nH % 16u == 0u) {
-        /* The release rates fix the parabola but were measured once; H, averaged over the flight so far, is a
-         * better measurement of one combination of them, H = J11 theta1' + J12 theta2' at release: move the
-         * release rates onto it (least change) and recompute the CoM velocity. */
+        /* The release rates fix the parabola but were estimated once; H, averaged over the flight so far,
+         * measures one combination of them, H = J11 theta1' + J12 theta2' at release. Fuse the two by their
+         * variances: the rates' from the estimator (rate_var), H's from the model (a model H_MODEL_REL off
+         * makes H wander by about that much as the shoulder moves). Clean sensors keep their rates; noisy
+         * ones move onto H. Then recompute the CoM velocity. */
         const float c = rc_cosf(f->rel.th2);
-        const float a1 = m->c1 * (m->c2 + m->c3 * c), a2 = m->c1 * (m->c4 + m->c5 * c);
-        const float k = (f->H - f->H_rel) / (a1 * a1 + a2 * a2);
+        const float a1 = f->k.c1 * (f->k.c2 + f->k.c3 * c), a2 = f->k.c1 * (f->k.c4 + f->k.c5 * c);
+        const float sh = H_MODEL_REL * f->H_rel;
+        const float k = (f->H - f->H_rel) / (a1 * a1 + a2 * a2 + sh * sh / (f->rate_var + 1e-12f));
         rc_joint_t r = f->rel;
         r.dth1 += k * a1;
         r.dth2 += k * a2;
         const rc_vec2_t v = rc_model_com_vel(m, &r);
-        f->vx0 = v.x;
-        f->vy0 = v.y;
+        f->vx0m = v.x;
+        f->vy0m = v.y;
+        f->vx0 = f->com_scale * v.x;
+        f->vy0 = f->com_scale * v.y;
     }
     /* the reference's parameters follow the solution through a first-order lag: no steps in the reference */
     f->Tr += REF_LAG * (f->T - f->Tr);
@@ -325,11 +462,12 @@ float rc_flight_torque(const rc_flight_t *f, const rc_model_t *m, const rc_table
 
 rc_vec2_t rc_flight_tip_to_bar(const rc_flight_t *f, const rc_model_t *m, const rc_joint_t *s, float t)
 {
+    (void)m;
     float xc, yc;
     com_at(f, t, &xc, &yc);
     float s1, c1, s12, c12;
     rc_sincosf(s->th1, &s1, &c1);
     rc_sincosf(s->th1 + s->th2, &s12, &c12);
-    rc_vec2_t r = {xc + m->tip_a * s1 + m->tip_b * s12 - f->d, yc - m->tip_a * c1 - m->tip_b * c12 - f->h};
+    rc_vec2_t r = {xc + f->tip_a * s1 + f->tip_b * s12 - f->d, yc - f->tip_a * c1 - f->tip_b * c12 - f->h};
     return r;
 }

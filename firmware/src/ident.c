@@ -43,13 +43,19 @@ void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
 {
     const long ph = id->ticks % RC_ID_WINDOW;
     id->ticks++;
-    if (id->ticks > 1) { /* the tick that ends now: rates at its end, the torque held over it */
-        const float w1 = s->dth1, w2 = s->dth2;
-        id->in[0] += w2 * w2 * dt;
-        id->in[1] += fabsf(w2) * dt;
-        id->in[2] += w1 * w1 * dt;
-        id->in[3] += tau * w2 * dt;
+    const float w1 = s->dth1, w2 = s->dth2;
+    if (id->ticks > 1) {
+        /* the tick that ends now, by the trapezoid between its two ends' rates: the torque was held over it,
+         * so its work is tau times the shoulder's mean rate (the rate at one end alone biases the work by
+         * half a tick of the swing's change, 0.2-0.4 % of it) */
+        const float u1 = id->w_prev[0], u2 = id->w_prev[1];
+        id->in[0] += 0.5f * (u2 * u2 + w2 * w2) * dt;
+        id->in[1] += 0.5f * (fabsf(u2) + fabsf(w2)) * dt;
+        id->in[2] += 0.5f * (u1 * u1 + w1 * w1) * dt;
+        id->in[3] += tau * 0.5f * (u2 + w2) * dt;
     }
+    id->w_prev[0] = w1;
+    id->w_prev[1] = w2;
     if (ph >= RC_ID_AVG)
         return;
     float e[4];

@@ -135,10 +135,22 @@ rc_vec2_t rc_model_com_vel(const rc_model_t *m, const rc_joint_t *s)
     return v;
 }
 
-float rc_model_momentum(const rc_model_t *m, const rc_joint_t *s)
+rc_fly_coef_t rc_model_fly_coef(const rc_model_t *m)
+{
+    const rc_fly_coef_t k = {m->c1, m->c2, m->c3, m->c4, m->c5};
+    return k;
+}
+
+float rc_fly_momentum(const rc_fly_coef_t *k, const rc_joint_t *s)
 {
     const float c = rc_cosf(s->th2);
-    return m->c1 * ((m->c2 + m->c3 * c) * s->dth1 + (m->c4 + m->c5 * c) * s->dth2);
+    return k->c1 * ((k->c2 + k->c3 * c) * s->dth1 + (k->c4 + k->c5 * c) * s->dth2);
+}
+
+float rc_model_momentum(const rc_model_t *m, const rc_joint_t *s)
+{
+    const rc_fly_coef_t k = rc_model_fly_coef(m);
+    return rc_fly_momentum(&k, s);
 }
 
 rc_vec2_t rc_model_tip(const rc_model_t *m, float th1, float th2)
@@ -163,7 +175,7 @@ float rc_model_flight_dth1(const rc_model_t *m, float H, float th2, float dth2)
     return (H / m->c1 - (m->c4 + m->c5 * c) * dth2) / j11;
 }
 
-float rc_model_path_term(const rc_model_t *m, float th2)
+float rc_fly_path_term(const rc_fly_coef_t *m, float th2)
 {
     /* (c4 + c5 cos x)/(c2 + c3 cos x) = c5/c3 + (c4 - c2 c5/c3) / (c2 + c3 cos x); c2 > c3 >= 0 always */
     if (m->c3 < 1e-6f * m->c2)
@@ -175,4 +187,10 @@ float rc_model_path_term(const rc_model_t *m, float th2)
     rc_sincosf(0.5f * th2, &sh, &ch);
     const float gx = 2.0f / root * rc_atanf(sqrtf((m->c2 - m->c3) / (m->c2 + m->c3)) * (sh / ch));
     return k0 * th2 + k1 * gx;
+}
+
+float rc_model_path_term(const rc_model_t *m, float th2)
+{
+    const rc_fly_coef_t k = rc_model_fly_coef(m);
+    return rc_fly_path_term(&k, th2);
 }

@@ -437,6 +437,8 @@ static void release(rc_behaviour_t *b)
     b->release_err[2] = b->js.dth1 - p->dtheta10;
     b->release_err[3] = b->js.dth2 - p->dtheta20;
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
+    rc_flight_set_rate_var(&b->flight, rc_est_rate_var(&b->est));
+    rc_flight_set_angle_var(&b->flight, rc_est_angle_var(&b->est));
     if (b->grip_lead > 0.0f) /* the jaws close on the tick grid, their closing time after the command */
         rc_flight_set_catch_grid(&b->flight, b->period, b->jaw_time[1 - b->holding] > 0.0f
                                                             ? b->jaw_time[1 - b->holding] : b->grip_lead);
@@ -586,6 +588,10 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             tau = swing_torque(b, 0.0f, b->e_top);
             grip_hold = true;
             break;
+        }
+        {
+            const rc_joint_t raw = raw_joint(b, in);
+            rc_flight_fit_sample(&b->flight, m, &raw, b->period);
         }
         rc_flight_solve_tick(&b->flight, m, &b->fl_tab, &b->js, tf);
         tau = rc_flight_torque(&b->flight, m, &b->fl_tab, &b->js, tf, &b->gains);

@@ -126,6 +126,21 @@ typedef struct {
     unsigned updates;
     float grid, lead;         /* s: jaws commanded on ticks of this period close lead later, so the catch
                                * happens at lead + a whole number of ticks after release; 0: any time */
+    float rate_var;           /* (rad/s)^2: variance of the release rates' estimate (how far H may move them) */
+    float ang_var;            /* rad^2: the angle samples' noise variance (how far the flight's fit may go) */
+    /* the flight's own fit of its rotation (flight.c): d theta1 = h dt - b' cos theta2 (2 d theta1 + d theta2)
+     * - g' d theta2 over windows, least squares with the model as a weak prior */
+    rc_fly_coef_t k;          /* the coefficients the prediction uses: the model's, then the fit's */
+    rc_fly_coef_t rel_k;      /* the model's (the fit's prior) */
+    float fitN[6], fitr[3];   /* normal equations (lower triangle) and right-hand side of (h, b', g') */
+    unsigned fit_n;           /* samples seen */
+    float w_prev[3], w_acc[3];/* the window's last sample (theta1, theta2, cos theta2) and its integrals */
+    bool fitted;              /* k and H are the fit's */
+    /* the CoM's distance from gripper 1 scaled by com_scale: the hanging model fixes P and Q but not the total
+     * mass they are divided by (the hanging dynamics do not see it); the flight's inertia ratios do */
+    float com_scale;
+    float x0m, y0m, vx0m, vy0m; /* the release CoM state of the unscaled model (x0.. = com_scale x0m..) */
+    float tip_a, tip_b;       /* CoM-to-tip lever arms along link 1 and 2 with that scale */
 } rc_flight_t;
 
 /* Start a flight from the measured release state s (model frame, gripper 1 on bar A at the origin).
@@ -137,6 +152,13 @@ void rc_flight_ref(const rc_flight_t *f, const rc_table_t *tab, float t, float *
 /* Jaws that close lead after a command given on a tick of period grid: near the catch the solve holds T on
  * lead + a whole number of ticks (rc_flight_start sets no grid). */
 void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead);
+/* The release rates' error variance, from the estimator (rc_flight_start assumes them unknown). */
+void rc_flight_set_rate_var(rc_flight_t *f, float var);
+/* The angle samples' noise variance (IMU and encoder together), for the flight's own fit. */
+void rc_flight_set_angle_var(rc_flight_t *f, float var);
+/* One raw sample (model frame, not the estimate: its prediction would colour the fit with the model) for the
+ * flight's fit of its inertia ratios and, from them and m's hanging parameters, of the CoM's scale. */
+void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t *raw, float dt);
 /* One tick of the in-flight re-solve (about one residual evaluation per tick). */
 void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,
                           float t);

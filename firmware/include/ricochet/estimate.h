@@ -30,6 +30,11 @@ void rc_est_init(rc_est_t *e);
 void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, float dt);
 /* Rates taken from the sample as they are (after an impact, when the model's prediction does not hold). */
 void rc_est_take_rates(rc_est_t *e, const float z[4]);
+/* Variance of the rate estimates' error, (rad/s)^2, the mean over both channels: each channel's rate
+ * innovations through its effective gain (a first-order filter of gain g passes g / (2 - g) of the variance). */
+float rc_est_rate_var(const rc_est_t *e);
+/* The angle samples' noise variance, rad^2: both channels' running mean squared angle innovations. */
+float rc_est_angle_var(const rc_est_t *e);
 /* The dynamics changed (release: hanging -> flight): the next prediction does not extrapolate the old
  * accelerations. */
 void rc_est_new_dynamics(rc_est_t *e);

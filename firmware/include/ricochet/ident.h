@@ -29,6 +29,7 @@ typedef struct {
     float blk[4], prev[4];
     bool have_prev;
     float in[4], done[4];                     /* int w2^2, int |w2|, int w1^2, work: running and complete */
+    float w_prev[2];                          /* the rates at the previous tick (the integrals' trapezoid) */
     long ticks;
     int rows;
     float l1, g;

@@ -71,6 +71,15 @@ float rc_model_flight_dth1(const rc_model_t *m, float H, float th2, float dth2);
 /* Antiderivative of (c4 + c5 cos x) / (c2 + c3 cos x) for |x| < pi: the path term of integrating (6). */
 float rc_model_path_term(const rc_model_t *m, float th2);
 
+/* The flight's coefficients (5) alone: what the flight's rotation depends on, so that a flight can refit them
+ * from its own measurements (flight.c) without touching the model. */
+typedef struct {
+    float c1, c2, c3, c4, c5;
+} rc_fly_coef_t;
+rc_fly_coef_t rc_model_fly_coef(const rc_model_t *m);
+float rc_fly_momentum(const rc_fly_coef_t *k, const rc_joint_t *s);
+float rc_fly_path_term(const rc_fly_coef_t *k, float th2);
+
 float rc_wrap_pi(float a);
 
 #endif
