@@ -462,8 +462,10 @@ void sil_plant_step(sil_plant_t *p)
         return;
     }
 
-    /* Catch: back to the start of the step, velocities at t_n, re-step to the closest approach, hinge at the
-     * tip (never pulled onto the bar), then the rest of the step with the hinge (the plastic impact). */
+    /* Catch: back to the start of the step, velocities at t_n, re-step to the closest approach, the robot moved
+     * by the tip's offset so the bar sits in the jaws' centre (closing jaws pull the bar in: the next leap starts
+     * from the bar itself, not from wherever this catch's error left the tip), the hinge there, then the rest of
+     * the step with the hinge (the plastic impact). */
     restore_state(p, &pre);
     velocities_to_now(p);
     if (cs > 0.0) raw_step(p, cs * p->h, p->tau_applied);
@@ -477,7 +479,11 @@ void sil_plant_step(sil_plant_t *p)
     p->ev.t = p->t + cs * p->h;
     p->ev.dist = sqrt(dv.x * dv.x + dv.y * dv.y);
     p->ev.speed = sqrt(vt[0] * vt[0] + vt[1] * vt[1]);
-    make_grip(p, cg, cb, tip);
+    for (int i = 0; i < 2; i++) {
+        const dReal *pos = dBodyGetPosition(p->body[i]);
+        dBodySetPosition(p->body[i], pos[0] - dv.x, pos[1] - dv.y, pos[2]);
+    }
+    make_grip(p, cg, cb, p->bar[cb]);
     raw_step(p, (1.0 - cs) * p->h, p->tau_applied);
     p->t += p->h;
     update_unwrap(p);

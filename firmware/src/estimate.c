@@ -12,8 +12,8 @@
  * a model a little off) keep the estimate on the sample; 2 mrad / 0.05 rad/s of IMU noise or a differenced
  * 14-bit encoder turn the gains down to a few per cent, where the model's prediction carries the state. */
 static const rc_obs_chan_t DEFAULTS[2] = {
-    {0.0f, 0.0f, 0.1f, 0.002f, 1.0f, 0.0f, 0.0f, 0.0f},
-    {0.0f, 0.0f, 0.5f, 0.05f, 1.0f, 0.0f, 0.0f, 0.0f},
+    {0.0f, 0.0f, 0.1f, 0.002f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f},
+    {0.0f, 0.0f, 0.5f, 0.05f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f},
 };
 #define VA0 (5e-4f * 5e-4f)   /* rad^2: angle innovation variance at which the angle gains halve */
 #define VR0 (0.02f * 0.02f)   /* (rad/s)^2: the same for the rate gain */
@@ -91,8 +91,13 @@ void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, f
             c->acc_prev = acc[i];
             continue;
         }
-        c->va += V_EMA * (ea * ea - c->va);
-        c->vr += V_EMA * (er * er - c->vr);
+        /* the innovations' spread about their own running mean: noise turns the gains down, a persistent
+         * offset (an estimate that is off, after an impact) must not, or it would keep itself */
+        c->ma += V_EMA * (ea - c->ma);
+        c->mr += V_EMA * (er - c->mr);
+        const float da = ea - c->ma, dr = er - c->mr;
+        c->va += V_EMA * (da * da - c->va);
+        c->vr += V_EMA * (dr * dr - c->vr);
         const float sa = 1.0f / (1.0f + c->va / VA0), sr = 1.0f / (1.0f + c->vr / VR0);
         c->ang += sa * c->ka * ea;
         c->rate += sa * c->kb * ea / dt + sr * c->kc * er;

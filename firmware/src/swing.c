@@ -33,6 +33,8 @@ void rc_pump_cfg_default(rc_pump_cfg_t *c)
     c->gain0 = 0.5f;
     c->a_learn = 0.05f;
     c->loss_max = 2.0f;
+    c->loss_gain = 0.25f;
+    c->loss_band = 0.1f;
     c->e_tol = 0.15f;
     c->eps_rel = 0.5f;
     c->eps_min = 0.05f;
@@ -77,24 +79,22 @@ static float next_amp(const rc_pump_t *p, const rc_pump_cfg_t *c, float e_target
     return clampf((ratio - 1.0f + p->loss / e) / p->gain, -damp, c->a_max);
 }
 
-/* The last half-swing, from e_prev to e_ext at amplitude amp, refits E' = E (1 + gain A) - loss. A big amplitude
- * teaches the gain, given the loss; a small one, or one whose change the smallest gain cannot explain, the loss
- * (friction's share, paid on top of the growth). */
-static void learn(rc_pump_t *p, const rc_pump_cfg_t *c)
+/* The last half-swing, from e_prev to e_ext at amplitude amp: a big amplitude teaches the growth per rad. Near
+ * the target, once the amplitude is small, the level's error itself feeds `loss` (integral action over the mean
+ * of the swing's two ends,
+ * which differ by a fraction of a joule with the constraint's offset): friction the growth model cannot see,
+ * such as the bar's, makes the pump settle short of the target without it, where a small amplitude's growth
+ * just covers the loss. */
+static void learn(rc_pump_t *p, const rc_pump_cfg_t *c, float e_target)
 {
-    const float g_min = 0.3f, g_max = 4.0f;
     if (fabsf(p->amp) > c->a_learn) {
-        const float gm = ((p->e_ext + p->loss) / p->e_prev - 1.0f) / p->amp;
-        if (gm >= g_min || p->amp < 0.0f || p->e_ext < c->e_damp) {
-            p->gain = 0.5f * (p->gain + clampf(gm, g_min, g_max));
-            return;
-        }
-        p->gain = 0.5f * (p->gain + g_min);
+        const float gm = clampf((p->e_ext / p->e_prev - 1.0f) / p->amp, 0.3f, 4.0f);
+        p->gain = 0.5f * (p->gain + gm);
     }
-    if (p->e_ext < c->e_damp) /* a small swing's friction is small: leave it */
-        return;
-    const float lm = p->e_prev * (1.0f + p->gain * p->amp) - p->e_ext;
-    p->loss = clampf(0.5f * (p->loss + lm), 0.0f, c->loss_max);
+    const float level = 0.5f * (p->e_ext + p->e_prev);
+    /* only once the pump is settling (a small amplitude): on the way up the error is the climb, not friction */
+    if (e_target > c->e_damp && fabsf(p->amp) <= 2.0f * c->a_learn && fabsf(level - e_target) < c->loss_band * e_target)
+        p->loss = clampf(p->loss + c->loss_gain * (e_target - level), 0.0f, c->loss_max);
 }
 
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
@@ -133,7 +133,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         p->e_prev = p->e_ext;
         p->e_ext = energy;
         if (p->e_prev > c->e_rest)
-            learn(p, c);
+            learn(p, c, e_target);
         p->amp = next_amp(p, c, e_target);
         p->at_target = fabsf(e_target - p->e_ext) <= c->e_tol;
         p->eps = c->eps_rel * p->peak;

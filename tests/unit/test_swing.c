@@ -154,9 +154,14 @@ static pump_result_t pump_from_rest(float e_target, float e_cap)
 static void test_pump_reaches_target(void **st)
 {
     (void)st;
-    const float targets[] = {8.0f, 15.0f, 22.0f, 28.0f, 31.0f, 34.0f, 36.0f};
+    /* up to the most the firmware accepts (phase.c: 0.97 of the highest swing below the bar on this constraint,
+     * the cap at most 0.99 of it); a target above that swing can only be met by going over the bar */
+    rc_model_t mb;
+    rc_model_init(&mb, false);
+    const float barrier = rc_swing_barrier(&mb, 0.5f, 0.0f);
+    const float targets[] = {8.0f, 15.0f, 22.0f, 28.0f, 31.0f, 34.0f, 0.97f * barrier};
     for (unsigned i = 0; i < sizeof targets / sizeof targets[0]; i++) {
-        const float et = targets[i], cap = et + 0.1f * et;
+        const float et = targets[i], cap = et + 0.1f * et < 0.99f * barrier ? et + 0.1f * et : 0.99f * barrier;
         const pump_result_t r = pump_from_rest(et, cap);
         printf("pump to %.0f J: reached %.3f J at %.2f s; peak energy %.2f J (cap %.1f), |tau| %.1f N m, "
                "|theta2'| %.1f rad/s, |theta2| %.0f deg\n", (double)et, r.e_final, r.t_reach, r.e_max, (double)cap,

@@ -38,8 +38,10 @@ typedef struct {
     float e_damp;     /* J */
     float gamma;      /* fraction of the remaining log energy ratio to aim at per half-swing */
     float gain0;      /* initial guess of the growth per half-swing per rad of amplitude */
-    float a_learn;    /* rad: a half-swing of a larger amplitude teaches the gain, a smaller one the loss */
+    float a_learn;    /* rad: a half-swing of a larger amplitude teaches the gain */
     float loss_max;   /* J: the largest loss per half-swing the pump believes in */
+    float loss_gain;  /* per half-swing: the share of the level's error added to the loss (integral action) */
+    float loss_band;  /* the integral acts while the level is within this fraction of the target */
     float e_tol;      /* J: the target counts as reached within this */
     float eps_rel;    /* width of the tanh as a fraction of the last half-swing's peak |p1| */
     float eps_min;    /* smallest width (swings from near rest), kg m^2/s */

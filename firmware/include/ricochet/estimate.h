@@ -14,7 +14,8 @@
 typedef struct {
     float ang, rate;
     float ka, kb, kc;         /* gains at their largest */
-    float va, vr;             /* running mean of the squared angle and rate innovations */
+    float va, vr;             /* running variance of the angle and rate innovations (about their mean) */
+    float ma, mr;             /* their running means */
     float acc_prev;           /* the model's acceleration a tick ago (the prediction's second order) */
 } rc_obs_chan_t;
 
