@@ -231,32 +231,70 @@ typedef struct {
     int phase, fault, holding_bar;
     double sim_t, wall_s, cpu_s;
     const rc_behaviour_t *beh;   /* what the firmware found out about the robot */
+    int id_grip;                 /* the gripper that held when the identification was last solved */
 } summary_in_t;
 
+/* A solve of the identification happened since `seen` (field by field: a struct's padding is not compared). */
+static bool id_changed(const rc_ident_est_t *seen, const rc_ident_est_t *now)
+{
+    if (seen->rows != now->rows || seen->ok != now->ok || seen->resid_rel != now->resid_rel
+        || seen->se_rel != now->se_rel)
+        return true;
+    for (int i = 0; i < RC_ID_N; i++)
+        if (seen->x[i] != now->x[i])
+            return true;
+    return false;
+}
+
 /* The firmware's own findings, beside the plant's truth: each gripper's closing time (0: not measured) and the
- * IMU's angle offset. */
-static json_t *estimates_json(const rc_behaviour_t *b)
+ * IMU's angle offset; the identification's own estimate (rc_ident_est_t, in the frame of the gripper that held
+ * when it was solved, id_grip) and, apart from it, the model the firmware flies (its belief, robot.json, unless the
+ * estimate was applied). */
+static json_t *estimates_json(const rc_behaviour_t *b, int id_grip)
 {
     json_t *o = json_object();
     json_object_set_new(o, "jaw_time_a_s", json_real(b->jaw_time[0]));
     json_object_set_new(o, "jaw_time_b_s", json_real(b->jaw_time[1]));
     json_object_set_new(o, "imu_bias_rad", json_real(b->imu_bias));
     json_object_set_new(o, "imu_calibrated", json_boolean(b->bias_done));
-    /* the identified robot in robot.json's terms, for the frame the last solve was in */
-    const rc_model_t *m = &b->model[b->holding];
+    const rc_ident_est_t *e = &b->id_est;
     json_t *id = json_object();
     json_object_set_new(id, "applied", json_boolean(b->id_applied));
-    json_object_set_new(id, "rows", json_integer(b->id_est.rows));
-    json_object_set_new(id, "resid_rel", json_real(b->id_est.resid_rel));
-    json_object_set_new(id, "se_rel", json_real(b->id_est.se_rel));
-    json_object_set_new(id, "holding", json_string(b->holding == 0 ? "a" : "b"));
-    const struct { const char *k; float v; } kv[] = {
-        { "m1", m->m1 }, { "m2", m->m2 }, { "lc1", m->lc1 }, { "lc2", m->lc2 }, { "I1", m->I1 }, { "I2", m->I2 },
-        { "A", m->hang.A }, { "C", m->hang.C }, { "P", m->P }, { "Q", m->Q },
-        { "shoulder_viscous", b->fric_cv }, { "shoulder_coulomb", b->fric_cc }, { "bar_viscous", b->id_est.x[6] },
-    };
-    for (size_t i = 0; i < sizeof kv / sizeof kv[0]; i++) json_object_set_new(id, kv[i].k, json_real(kv[i].v));
+    json_object_set_new(id, "trusted", json_boolean(e->ok));
+    json_object_set_new(id, "rows", json_integer(e->rows));
+    json_object_set_new(id, "resid_rel", json_real(e->resid_rel));
+    json_object_set_new(id, "se_rel", json_real(e->se_rel));
+    json_object_set_new(id, "holding", json_string(id_grip == 0 ? "a" : "b"));
+    /* base parameters (model.h's hanging A, C and P, Q) and the three friction terms, as solved; null before the
+     * first solve */
+    const char *names[RC_ID_N] = { "A", "C", "P", "Q", "shoulder_viscous", "shoulder_coulomb", "bar_viscous" };
+    for (int i = 0; i < RC_ID_N; i++)
+        json_object_set_new(id, names[i], e->rows > 0 ? json_real(e->x[i]) : json_null());
+    /* the physical robot the estimate stands for (the belief's m2 closes the direction no swing sees), when it is
+     * physical */
+    rc_model_t m, sw;
+    if (e->rows > 0 && rc_ident_robot(e, &b->model[id_grip], &m, &sw)) {
+        json_t *r = json_object();
+        const struct { const char *k; float v; } kv[] = {
+            { "m1", m.m1 }, { "m2", m.m2 }, { "lc1", m.lc1 }, { "lc2", m.lc2 }, { "I1", m.I1 }, { "I2", m.I2 },
+        };
+        for (size_t i = 0; i < sizeof kv / sizeof kv[0]; i++) json_object_set_new(r, kv[i].k, json_real(kv[i].v));
+        json_object_set_new(id, "robot", r);
+    } else {
+        json_object_set_new(id, "robot", json_null());
+    }
     json_object_set_new(o, "identified", id);
+    /* what the firmware flies at the end, in the frame of the gripper that holds (or last held) */
+    const rc_model_t *f = &b->model[b->holding];
+    json_t *fl = json_object();
+    json_object_set_new(fl, "holding", json_string(b->holding == 0 ? "a" : "b"));
+    const struct { const char *k; float v; } kf[] = {
+        { "m1", f->m1 }, { "m2", f->m2 }, { "lc1", f->lc1 }, { "lc2", f->lc2 }, { "I1", f->I1 }, { "I2", f->I2 },
+        { "A", f->hang.A }, { "C", f->hang.C }, { "P", f->P }, { "Q", f->Q },
+        { "shoulder_viscous", b->fric_cv }, { "shoulder_coulomb", b->fric_cc },
+    };
+    for (size_t i = 0; i < sizeof kf / sizeof kf[0]; i++) json_object_set_new(fl, kf[i].k, json_real(kf[i].v));
+    json_object_set_new(o, "flown", fl);
     return o;
 }
 
@@ -285,7 +323,7 @@ static void write_summary(const summary_in_t *s)
     json_object_set_new(o, "latency_s", json_real(s->o->sens.latency_s));
     json_object_set_new(o, "plant_file", s->o->plant ? json_string(s->o->plant) : json_null());
     json_object_set_new(o, "plant", plant_json(&s->o->rob, &s->o->sens));
-    json_object_set_new(o, "firmware_estimates", estimates_json(s->beh));
+    json_object_set_new(o, "firmware_estimates", estimates_json(s->beh, s->id_grip));
     json_object_set_new(o, "rejected", s->rejected ? json_string(s->rejected) : json_null());
     json_object_set_new(o, "leaps", leaps);
     json_object_set_new(o, "leaps_attempted", json_integer(attempted));
@@ -404,6 +442,8 @@ int main(int argc, char **argv)
     const char *stop = "duration";
     int next_plan = 0, model_grip = RC_GRIP_A, last_bar = 0;
     uint32_t last_armed = 0;
+    int id_grip = RC_GRIP_A;   /* frame of the last identification solve (it runs while pumping) */
+    rc_ident_est_t id_seen = fw.beh.id_est;
     double t_stop_after = INFINITY, wall0 = wall_now(), cpu0 = cpu_now();
     long n_ticks = (long)ceil(o.duration / o.period - 1e-9);
     long k;
@@ -435,6 +475,10 @@ int main(int argc, char **argv)
         }
 
         rc_fw_step(&fw, &in, &out);
+        if (id_changed(&id_seen, &fw.beh.id_est)) {   /* solved this tick */
+            id_seen = fw.beh.id_est;
+            id_grip = fw.beh.holding;
+        }
         /* a new leap whenever a plan becomes armed (the store disarms after each leap, so a reused id counts) */
         if (fw.tel.armed_plan_id != 0 && fw.tel.armed_plan_id != last_armed) {
             const rc_plan_t *ap = rc_plan_store_armed(&fw.plans);
@@ -539,7 +583,7 @@ int main(int argc, char **argv)
     summary_in_t si = { .o = &o, .course = &course, .leaps = &leaps, .rejected = rejected, .stop_reason = stop,
                         .phase = rc_fw_phase(&fw), .fault = rc_fw_fault(&fw),
                         .holding_bar = holding >= 0 ? plant.hold_bar[holding] : -1, .sim_t = k * o.period,
-                        .wall_s = wall, .cpu_s = cpu, .beh = &fw.beh };
+                        .wall_s = wall, .cpu_s = cpu, .beh = &fw.beh, .id_grip = id_grip };
     write_summary(&si);
     if (!o.quiet)
         printf("%d/%d leaps caught; %s at t = %.3f s (%s); %.0fx real time\n", sil_leaps_caught(&leaps), leaps.n,

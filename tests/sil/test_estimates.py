@@ -48,3 +48,38 @@ def test_a_late_sample_is_predicted_to_the_tick(sil_bin, planned, tmp_path, age)
         s = fly(sil_bin, planned(d, h), tmp_path, latency_s=age)
         leap = s["leaps"][0]
         assert leap["caught"] and leap["stable"], (d, h, age, leap["outcome"], leap["miss_mm"])
+
+
+def test_the_summary_reports_what_the_identification_found_not_the_belief(sil_bin, planned, tmp_path):
+    """Issue 12: a robot whose link a is heavier towards the shoulder than robot.json says (lc1 0.55 m, I1 0.1 kg
+    m^2). The firmware keeps flying its belief (id_apply is off by default), so the model it flies is robot.json;
+    the summary's "identified" is the identification's own estimate, which sees the heavier link."""
+    s = fly(sil_bin, planned(6.0, 0.0), tmp_path, lc1=0.55, I1=0.1)
+    ident, flown = s["firmware_estimates"]["identified"], s["firmware_estimates"]["flown"]
+    assert ident["holding"] == "a" and ident["rows"] >= 20 and ident["trusted"], ident
+    assert not ident["applied"]
+    # the belief, flown unchanged: A = I1 + m1 lc1^2 + m2 l1^2 + C, P = m1 lc1 + m2 l1 of robot.json
+    c = BELIEF["I2"] + BELIEF["m2"] * BELIEF["lc2"] ** 2
+    belief = {"A": BELIEF["I1"] + BELIEF["m1"] * BELIEF["lc1"] ** 2 + BELIEF["m2"] * BELIEF["l1"] ** 2 + c,
+              "P": BELIEF["m1"] * BELIEF["lc1"] + BELIEF["m2"] * BELIEF["l1"], "C": c,
+              "Q": BELIEF["m2"] * BELIEF["lc2"]}
+    plant = {"A": 0.1 + 0.55 ** 2 + 1.0 + c, "P": 0.55 + 1.0, "C": c, "Q": belief["Q"]}
+    for k in ("A", "C", "P", "Q"):
+        assert abs(flown[k] - belief[k]) < 1e-5, (k, flown[k])
+    # the estimate moved off the belief towards the plant (A +4.1 %, P +3.3 %) and lands within 0.5 % of it
+    for k in ("A", "P"):
+        assert ident[k] > belief[k] * 1.02, (k, ident[k], belief[k])
+        assert abs(ident[k] / plant[k] - 1) < 0.005, (k, ident[k], plant[k])
+    for k in ("C", "Q"):   # link b is as robot.json says
+        assert abs(ident[k] / plant[k] - 1) < 0.01, (k, ident[k], plant[k])
+    assert abs(ident["robot"]["lc1"] - 0.55) < 0.005 and abs(ident["robot"]["I1"] - 0.1) < 0.005, ident["robot"]
+
+
+def test_before_any_solve_the_estimate_is_empty(sil_bin, tmp_path):
+    """No plan, no pumping: nothing was identified, and the summary says so (null), not the belief."""
+    s = tmp_path / "s.json"
+    subprocess.run([str(sil_bin), "--summary", str(s), "--duration", "1", "--quiet"], capture_output=True,
+                   text=True, timeout=60)
+    ident = json.loads(s.read_text())["firmware_estimates"]["identified"]
+    assert ident["rows"] == 0 and not ident["trusted"] and not ident["applied"]
+    assert all(ident[k] is None for k in ("A", "C", "P", "Q", "bar_viscous")) and ident["robot"] is None

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -69,6 +70,32 @@ def test_three_leaps_caught_and_the_report(sil_bin, tmp_path):
     assert {0x100, 0x600, 0x580, 0x120, 0x110, 0x140, 0x150, 0x160} <= ids   # commands, ISO-TP both ways, acks
     md = (rep / "summary.md").read_text()
     assert "3/3 leaps caught" in md and md.count("| caught |") == 3
+    # the course figures, against the SIL's own summary: 9.5 m from the first release to the last catch
+    m, sl = s["metrics"], ss["leaps"]
+    assert m["complete"] and m["bars_reached"] == 3 and m["distance_m"] == 9.5
+    assert m["t_first_release_s"] == pytest.approx(sl[0]["t_release"], abs=1e-3)
+    assert m["traverse_s"] == pytest.approx(sl[2]["t_catch"] - sl[0]["t_release"], abs=2e-3)
+    assert m["course_speed_m_s"] == pytest.approx(9.5 / m["traverse_s"], rel=1e-3)
+    for i, r in enumerate(s["leaps"]):
+        a = r["achieved"]
+        prev_catch = sl[i - 1]["t_catch"] if i else 0.0
+        assert a["on_bar_s"] == pytest.approx(sl[i]["t_release"] - prev_catch, abs=2e-3)
+        if i:
+            assert a["release_to_release_s"] == pytest.approx(sl[i]["t_release"] - sl[i - 1]["t_release"], abs=2e-3)
+            assert a["on_bar_s"] < a["release_to_release_s"]   # the flight before it is in the second
+        w = a["shoulder_work"]
+        assert w["abs_J"] == pytest.approx(w["positive_J"] + w["negative_J"], abs=2e-3) and w["positive_J"] > 0
+    w = m["shoulder_work"]
+    assert w["abs_J"] == pytest.approx(sum(r["achieved"]["shoulder_work"]["abs_J"] for r in s["leaps"]), rel=1e-3)
+    assert m["shoulder_work_J_per_m"]["abs_J"] == pytest.approx(w["abs_J"] / 9.5, abs=1e-3)
+    # the work's sign and scale are the plant's: on bar 0 (no friction in robot.json, nothing lost before the
+    # release) the shoulder's net work up to the release is the energy the swing gained, to 2 %
+    from ricochet.report.traverse import read_log, shoulder_work
+    log = read_log(rep / "sil_log.csv")
+    k = int(np.searchsorted(log["t"], sl[0]["t_release"])) - 1
+    w0 = shoulder_work(log, 0.0, log["t"][k])
+    assert w0["net_J"] == pytest.approx(log["energy"][k] - log["energy"][0], rel=0.02), w0
+    assert "Course speed **" in md and "| leap | armed at | released at | caught at |" in md
 
 
 def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
@@ -87,10 +114,19 @@ def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
     assert 0.0175 <= found["jaw_time_b_s"]["identified"] <= 0.0185   # measured within a period above the truth
     assert 0.0175 <= found["jaw_time_a_s"]["identified"] <= 0.0185   # gripper a, free after the first catch
     assert abs(found["imu_bias_rad"]["identified"] + 0.004) < 2e-4
+    # "found" is the identification's own estimate (its last solve, on the pump of leap 3 from bar 2, gripper a),
+    # "flown" the belief the firmware kept (id_apply is off); a trusted estimate is within 1 % of the plant
+    ident = json.loads((rep / "sil_summary.json").read_text())["firmware_estimates"]["identified"]
+    assert s["robot"]["frame"] == "gripper a" and s["robot"]["rows"] == ident["rows"] > 0
+    assert s["robot"]["trusted"] == ident["trusted"] and not s["robot"]["applied"]
     for k in ("A", "C", "P", "Q"):
-        assert abs(found[k]["identified"] / found[k]["plant"] - 1) < 0.01, k
+        assert found[k]["identified"] == ident[k], k
+        assert found[k]["flown"] == pytest.approx(found[k]["belief"], rel=1e-6), k
+        if ident["trusted"]:
+            assert abs(found[k]["identified"] / found[k]["plant"] - 1) < 0.01, k
     md = (rep / "summary.md").read_text()
     assert "The robot the firmware found" in md and "| jaw_time_b_s | 0.0150 |" in md
+    assert "| quantity | robot.json | found | flown | simulated |" in md
 
 
 def test_infeasible_leap_stops_safely_on_the_last_bar(sil_bin, tmp_path):

@@ -6,8 +6,9 @@ write a report (docs/demo.md).
 2. Starts the SIL on the bus (default: its embedded socketcand endpoint on 127.0.0.1, a free port) on the course
    it can fly, and a second client beside the commanding one that records every frame of the bus (the CAN log).
 3. Follows the robot's telemetry. Plan i is downloaded (ISO-TP) once plan i - 1 is armed and the robot is in a
-   phase that accepts a download (the firmware keeps the armed plan in the other slot), and armed when the robot
-   has caught bar i and swung --dwell s on it: each landing swing is the next take-off, without coming to rest.
+   phase that accepts a download (the firmware keeps the armed plan in the other slot), and armed as soon as the
+   robot has caught bar i (after --dwell s of swing on it, 0 by default): each landing swing is the next take-off,
+   without coming to rest.
 4. When the SIL ends (course done, a miss, a fault) writes the report (ricochet.report.traverse) and prints where it
    is and the one-line result. Exit status: 0 every leap of the course caught; 1 a leap not planned, refused, missed
    or not flown; 2 bad arguments or course; 5 the bus or the SIL failed.
@@ -32,11 +33,12 @@ DEFAULT_COURSE = sil.COURSES / "default.json"
 # the protocol; what limits it is the telemetry, 320 frames per simulated second (6400 frames/s at 20x), that two
 # Python clients (the commander and the CAN log) must read on a 2-core machine beside the SIL (docs/demo.md).
 DEFAULT_REALTIME = 20.0
-# Swing on a newly caught bar before the next leap is armed. The catch hands over to the swing through a blend of
-# ~0.5 s; the firmware's pump started from a strong landing swing overshoots its target and can carry the robot
-# over the bar (measured on the default course: leap 2 circles the bar when armed 0.5 s after the catch, and is
-# caught when armed after 2 s, the landing swing still well above rest).
-DEFAULT_DWELL = 2.0
+# Swing on a newly caught bar before the next leap is armed: none. Plan i + 1 is downloaded while the robot pumps
+# for leap i and armed at the first Status frame that shows the robot swinging on bar i + 1 (a few ms after the
+# catch), so the firmware starts the leap as soon as its landing allows (firmware/src/phase.c, HANG/SWING: a plan
+# armed during a landing starts once the landing and its handover blend, 2 x 0.3 s, are over; after a catch below
+# the wrap energy, at once). --dwell waits that long on the bar first (docs/demo.md has the measurements).
+DEFAULT_DWELL = 0.0
 PLAN_ID_BASE = 0x7A000000   # plan ids: base + leap number (1-based), distinct per leap, same on every run
 STALL_S = 15.0              # wall seconds without a frame from the robot: the SIL or the bus is stuck
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
@@ -58,7 +60,7 @@ def add_arguments(p):
     p.add_argument("--realtime", type=float, default=DEFAULT_REALTIME,
                    help=f"pace the SIL at this many simulated seconds per wall second (default {DEFAULT_REALTIME:g})")
     p.add_argument("--dwell", type=float, default=DEFAULT_DWELL, help="swing on a newly caught bar before the next "
-                   f"leap is armed, s of robot time (default {DEFAULT_DWELL:g})")
+                   f"leap is armed, s of robot time (default {DEFAULT_DWELL:g}: armed at the catch)")
     p.add_argument("--settle", type=float, default=3.0, help="swing watched after the last catch, s (default 3)")
     sil.add_plant_arguments(p)
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="planner processes (default 2)")
@@ -378,6 +380,8 @@ def run(args):
             busmod.parse(args.bus)
         if not args.realtime > 0 or not math.isfinite(args.realtime):
             raise ValueError("--realtime must be a positive number")
+        if not args.dwell >= 0 or not math.isfinite(args.dwell):
+            raise ValueError("--dwell must be a number of seconds >= 0")
     except (sil.CourseError, busmod.BusSpecError, ValueError) as e:
         print(f"ricochet traverse: {e}", file=sys.stderr)
         return EXIT_USAGE

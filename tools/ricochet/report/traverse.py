@@ -126,6 +126,86 @@ def leap_rows(course, plans, plan_failure, res, s, log):
     return rows
 
 
+def shoulder_work(log, t0, t1):
+    """The shoulder's mechanical work over [t0, t1] from the SIL log (docs/sil.md): tau, the torque the drive
+    applied between the links (N m), times dq, the shoulder's rate (rad/s), integrated over the log's rows by the
+    trapezoidal rule. Returns {"abs_J": int |tau dq|, "positive_J": the work the drive put in, "negative_J": the
+    work it took out (>= 0; abs = positive + negative), "net_J"} or None when the window holds fewer than two
+    rows."""
+    if log is None:
+        return None
+    missing = [c for c in ("t", "tau", "dq") if c not in log]
+    if missing:
+        raise ValueError(f"the SIL log has no {', '.join(missing)} column(s) (docs/sil.md): cannot integrate the "
+                         "shoulder's work")
+    sel = (log["t"] >= t0) & (log["t"] <= t1)
+    if np.count_nonzero(sel) < 2:
+        return None
+    t, pw = log["t"][sel], log["tau"][sel] * log["dq"][sel]
+    pos = float(np.trapezoid(np.maximum(pw, 0.0), t))
+    neg = float(-np.trapezoid(np.minimum(pw, 0.0), t))
+    return {"t0_s": _r(t[0]), "t1_s": _r(t[-1]), "abs_J": _r(pos + neg, 3), "positive_J": _r(pos, 3),
+            "negative_J": _r(neg, 3), "net_J": _r(pos - neg, 3)}
+
+
+def leap_timing(rows, log):
+    """Adds to each flown leap's "achieved": on_bar_s, the time it swung on the bar it leaps from before its
+    release (from the catch of that bar; leap 1 from the start, the robot at rest on bar 0 at t = 0),
+    release_to_release_s (from the previous leap's release), and shoulder_work, the shoulder's work from that
+    catch (or the start) to its own catch (or the end of the log)."""
+    prev_catch, prev_rel = 0.0, None
+    for r in rows:
+        a = r.get("achieved")
+        if not a:
+            break
+        rel, cat = a.get("t_release"), a.get("t_catch")
+        a["on_bar_s"] = _r(rel - prev_catch, 3) if rel is not None and prev_catch is not None else None
+        a["release_to_release_s"] = _r(rel - prev_rel, 3) if rel is not None and prev_rel is not None else None
+        t_end = cat if cat is not None else (log["t"][-1] if log is not None else None)
+        a["shoulder_work"] = shoulder_work(log, prev_catch, t_end) if t_end is not None and prev_catch is not None \
+            else None
+        prev_catch, prev_rel = cat, rel
+    return rows
+
+
+def course_metrics(course, rows, log):
+    """The traverse as a whole: course speed = horizontal distance from bar 0 to the last bar caught over the time
+    from the first release to that catch (m/s); the time from the start (t = 0, at rest on bar 0) to the first
+    release; the shoulder's work from the start to the last catch (the end of the log when nothing was caught),
+    per metre of course covered. Only the caught leaps from leap 1 on count (a traverse stops at its first miss)."""
+    m = {"complete": bool(rows) and all(r["status"] == "caught" for r in rows), "bars_reached": 0,
+         "distance_m": 0.0, "t_first_arm_s": None, "t_first_release_s": None, "first_release_after_arm_s": None,
+         "t_last_catch_s": None, "traverse_s": None, "course_speed_m_s": None, "shoulder_work": None,
+         "shoulder_work_J_per_m": None}
+    a0 = rows[0].get("achieved") if rows else None
+    if a0:
+        m["t_first_arm_s"] = _r(a0.get("t_arm"), 3)
+        if a0.get("t_release") is not None:
+            m["t_first_release_s"] = _r(a0["t_release"], 3)
+            m["first_release_after_arm_s"] = _r(a0["t_release"] - a0["t_arm"], 3)
+    last = None
+    for r in rows:
+        if r["status"] != "caught":
+            break
+        last = r
+    if last is not None:
+        bar = last["to_bar"]
+        m["bars_reached"] = bar
+        m["distance_m"] = _r(course.bars[bar][0] - course.bars[0][0], 3)
+        m["t_last_catch_s"] = _r(last["achieved"]["t_catch"], 3)
+        m["traverse_s"] = _r(last["achieved"]["t_catch"] - a0["t_release"], 3)
+        if m["traverse_s"] and m["traverse_s"] > 0:
+            m["course_speed_m_s"] = _r(m["distance_m"] / m["traverse_s"], 4)
+    t_end = m["t_last_catch_s"] if m["t_last_catch_s"] is not None else (log["t"][-1] if log is not None else None)
+    if t_end is not None:
+        w = shoulder_work(log, 0.0, t_end)
+        m["shoulder_work"] = w
+        if w is not None and m["distance_m"] > 0:
+            m["shoulder_work_J_per_m"] = {k: _r(w[k] / m["distance_m"], 3)
+                                          for k in ("abs_J", "positive_J", "negative_J")}
+    return m
+
+
 def _why(r):
     """status: reason, without saying the status twice ("missed: missed (MISSED_CATCH)")."""
     return r["reason"] if r["reason"].startswith(r["status"]) else f"{r['status']}: {r['reason']}"
@@ -149,11 +229,55 @@ def _fmt(v, f="{:.2f}"):
     return "-" if v is None else f.format(v)
 
 
+def metrics_markdown(m):
+    """The course-level figures (course_metrics) as a few lines."""
+    if not m:
+        return []
+    if m["course_speed_m_s"] is not None:
+        speed = (f"Course speed **{m['course_speed_m_s']:.3f} m/s**: {m['distance_m']:g} m from bar 0 to bar "
+                 f"{m['bars_reached']}{'' if m['complete'] else ' (the last bar caught: the course was not finished)'}"
+                 f" in {m['traverse_s']:.2f} s from the first release ({m['t_first_release_s']:.2f} s) to the last "
+                 f"catch ({m['t_last_catch_s']:.2f} s).")
+    else:
+        speed = "Course speed: - (no leap caught)."
+    first = ("First release: - (none)." if m["t_first_release_s"] is None else
+             f"First release **{m['t_first_release_s']:.2f} s** after the start at rest on bar 0 "
+             f"({m['first_release_after_arm_s']:.2f} s after the first plan was armed at {m['t_first_arm_s']:.2f} s).")
+    w, wm = m.get("shoulder_work"), m.get("shoulder_work_J_per_m")
+    if w is None:
+        work = "Shoulder work: - (no log)."
+    else:
+        work = (f"Shoulder work from the start to {w['t1_s']:.2f} s: int |tau dq| = {w['abs_J']:.1f} J (put in "
+                f"{w['positive_J']:.1f} J, taken out {w['negative_J']:.1f} J)")
+        work += (f", **{wm['abs_J']:.2f} J/m** ({wm['positive_J']:.2f} J/m in, {wm['negative_J']:.2f} J/m out)."
+                 if wm else ".")
+    return [speed, "", first, "", work, ""]
+
+
+def timing_markdown(rows):
+    """Per leap: when it was armed, released and caught, how long it swung on its bar, the shoulder's work."""
+    out = ["", "Time per leap (simulated s; on the bar = from the catch of the bar it leaps from, or from the start "
+           "for leap 1, to its release; shoulder work from that catch to its own):", "",
+           "| leap | armed at | released at | caught at | on the bar before release | release to release | flight | "
+           "shoulder work J: abs (in, out) |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        a = r.get("achieved")
+        if not a:
+            continue
+        w = a.get("shoulder_work")
+        ws = "-" if not w else f"{w['abs_J']:.1f} ({w['positive_J']:.1f}, {w['negative_J']:.1f})"
+        out.append(f"| {r['leap']} | {_fmt(a.get('t_arm'))} | {_fmt(a.get('t_release'))} | {_fmt(a.get('t_catch'))} "
+                   f"| {_fmt(a.get('on_bar_s'))} | {_fmt(a.get('release_to_release_s'))} | "
+                   f"{_fmt(a.get('flight_time_s'), '{:.3f}')} | {ws} |")
+    return out
+
+
 def markdown(summ):
     rows = summ["leaps"]
     out = [f"# Traverse of course `{summ['course']}`", "", f"**{summ['result']}**", "",
            f"Bus `{summ['bus']}`, SIL paced at {summ['realtime']:g}x real time; {summ['sim_time_s']} s simulated; "
            f"wall time: planning {summ['timing']['plan_s']:.1f} s, flying {summ['timing']['fly_s']:.1f} s.", "",
+           *metrics_markdown(summ.get("metrics")),
            "| leap | gap d, h (m) | result | take-off planned: theta1, theta2 (rad); rates (rad/s) | take-off "
            "achieved | flight s (plan) | miss mm | catch speed m/s (plan) | energy J at arm -> release (plan pump "
            "target) | peak torque N m: whole leap; take-off + flight (plan) |",
@@ -168,6 +292,7 @@ def markdown(summ):
                    f"{_fmt(a.get('energy_at_arm'), '{:.1f}')} -> {_fmt(a.get('energy_at_release'), '{:.1f}')} "
                    f"({_fmt(p.get('e_pump'), '{:.1f}')}) | {_fmt(a.get('peak_torque'), '{:.1f}')}; "
                    f"{_fmt(a.get('peak_torque_takeoff_flight'), '{:.1f}')} ({_fmt(p.get('peak_torque'), '{:.1f}')}) |")
+    out += timing_markdown(rows)
     out += ["", "Per leap, what happened:", ""]
     for r in rows:
         out.append(f"- leap {r['leap']} (bar {r['from_bar']} -> {r['to_bar']}): {_why(r)}")
@@ -193,27 +318,44 @@ def _swap(p):
                 lc2=p["l1"] - p["lc1"], I2=p["I1"])
 
 
+def _frame(p, grip):
+    """A robot in robot.json's terms seen from the gripper that holds: gripper a is robot.json's link 1."""
+    return _swap(p) if grip == "b" else p
+
+
 def robot_found(s, belief):
-    """What the firmware found out (SIL summary firmware_estimates) beside the robot the SIL simulated and the
-    firmware's belief: base parameters in the frame of the gripper that held last, jaw times, IMU offset."""
+    """What the firmware found out (SIL summary firmware_estimates) beside the robot the SIL simulated, the
+    firmware's belief and the model it flew: base parameters and friction as the identification solved them, in
+    the frame of the gripper that held while it was solved; jaw times; IMU offset. None before any solve."""
     est = s.get("firmware_estimates") or {}
     ident, plant = est.get("identified") or {}, s.get("plant") or {}
-    if not ident or not plant:
+    if not ident or not plant or not ident.get("rows"):
         return None
-    frame_b = ident.get("holding") == "b"
-    truth = _base(_swap(plant) if frame_b else plant)
-    bel = {k: getattr(belief, k) for k in ("m1", "l1", "lc1", "I1", "m2", "l2", "lc2", "I2")}
-    bel = _base(_swap(bel) if frame_b else bel)
-    rows = [{"name": k, "belief": bel[k], "identified": ident.get(k), "plant": truth[k]} for k in ("A", "C", "P", "Q")]
-    rows += [{"name": k, "belief": 0.0, "identified": ident.get(k), "plant": plant.get(k)}
-             for k in ("shoulder_viscous", "shoulder_coulomb", "bar_viscous")]
-    rows += [{"name": "jaw_time_a_s", "belief": belief.grip_close_s, "identified": est.get("jaw_time_a_s"),
-              "plant": plant.get("grip_close_s")},
-             {"name": "jaw_time_b_s", "belief": belief.grip_close_s, "identified": est.get("jaw_time_b_s"),
-              "plant": plant.get("grip_close_s")},
-             {"name": "imu_bias_rad", "belief": 0.0, "identified": est.get("imu_bias_rad"),
-              "plant": plant.get("imu_bias_rad")}]
-    return {"frame": "gripper b" if frame_b else "gripper a", "rows": ident.get("rows"),
+    grip = ident.get("holding", "a")
+    truth = _base(_frame(plant, grip))
+    keys = ("m1", "l1", "lc1", "I1", "m2", "l2", "lc2", "I2")
+    bel_p = {k: getattr(belief, k) for k in keys}
+    bel = _base(_frame(bel_p, grip))
+    flown = est.get("flown") or {}
+    fl = None
+    if flown and all(k in flown for k in ("m1", "lc1", "I1", "m2", "lc2", "I2")):
+        # the flown model is in the frame of the gripper that held at the end: its lengths are the belief's
+        fp = dict(_frame(bel_p, flown.get("holding", "a")), **{k: flown[k] for k in ("m1", "lc1", "I1", "m2",
+                                                                                      "lc2", "I2")})
+        fl = _base(fp if flown.get("holding", "a") == grip else _swap(fp))
+    rows = [{"name": k, "belief": bel[k], "identified": ident.get(k), "flown": None if fl is None else fl[k],
+             "plant": truth[k]} for k in ("A", "C", "P", "Q")]
+    rows += [{"name": k, "belief": 0.0, "identified": ident.get(k), "flown": flown.get(k), "plant": plant.get(k)}
+             for k in ("shoulder_viscous", "shoulder_coulomb")]
+    rows += [{"name": "bar_viscous", "belief": 0.0, "identified": ident.get("bar_viscous"), "flown": 0.0,
+              "plant": plant.get("bar_viscous")}]
+    jaw = lambda g: est.get(f"jaw_time_{g}_s") if (est.get(f"jaw_time_{g}_s") or 0) > 0 else None  # noqa: E731
+    rows += [{"name": f"jaw_time_{g}_s", "belief": belief.grip_close_s, "identified": jaw(g),
+              "flown": jaw(g) if jaw(g) is not None else belief.grip_close_s, "plant": plant.get("grip_close_s")}
+             for g in ("a", "b")]
+    rows += [{"name": "imu_bias_rad", "belief": 0.0, "identified": est.get("imu_bias_rad"),
+              "flown": est.get("imu_bias_rad"), "plant": plant.get("imu_bias_rad")}]
+    return {"frame": f"gripper {grip}", "rows": ident.get("rows"), "trusted": ident.get("trusted"),
             "resid_rel": ident.get("resid_rel"), "se_rel": ident.get("se_rel"), "applied": ident.get("applied"),
             "values": rows}
 
@@ -221,14 +363,17 @@ def robot_found(s, belief):
 def robot_markdown(rb):
     if not rb:
         return []
-    out = ["", f"The robot the firmware found (last identification on the bar, frame of {rb['frame']}: "
+    trusted = {True: "trusted", False: "not trusted"}.get(rb.get("trusted"), "trust not reported")
+    out = ["", f"The robot the firmware found (its last identification on the bar, frame of {rb['frame']}: "
            f"{rb['rows']} rows, residual {_fmt(rb['resid_rel'], '{:.4f}')}, standard error "
-           f"{_fmt(rb['se_rel'], '{:.4f}')}; model {'in use' if rb['applied'] else 'not used (belief kept)'}), "
-           "beside the robot the SIL simulated and robot.json:", "",
-           "| quantity | robot.json | found | simulated |", "|---|---|---|---|"]
+           f"{_fmt(rb['se_rel'], '{:.4f}')}, {trusted}; "
+           f"{'applied: the firmware flies it' if rb['applied'] else 'not applied: the firmware flies its belief'}"
+           "), beside robot.json, the model the firmware flew at the end and the robot the SIL simulated "
+           "(friction flown: the identified shoulder friction it compensates; jaws, IMU: measured on the robot):", "",
+           "| quantity | robot.json | found | flown | simulated |", "|---|---|---|---|---|"]
     for v in rb["values"]:
         out.append(f"| {v['name']} | {_fmt(v['belief'], '{:.4f}')} | {_fmt(v['identified'], '{:.4f}')} | "
-                   f"{_fmt(v['plant'], '{:.4f}')} |")
+                   f"{_fmt(v.get('flown'), '{:.4f}')} | {_fmt(v['plant'], '{:.4f}')} |")
     return out
 
 
@@ -383,7 +528,8 @@ def write(out, course, plans, plan_failure, res, animation=True):
     sp = out / "sil_summary.json"
     s = json.loads(sp.read_text()) if sp.exists() and sp.stat().st_size else None
     log = read_log(out / "sil_log.csv")
-    rows = leap_rows(course, plans, plan_failure, res, s, log)
+    rows = leap_timing(leap_rows(course, plans, plan_failure, res, s, log), log)
+    metrics = course_metrics(course, rows, log)
     line, all_caught, bad = result_line(rows, s)
     summ = {"course": course.name, "bars": [list(b) for b in course.bars], "result": line,
             "all_caught": all_caught, "leaps_total": len(rows),
@@ -395,7 +541,7 @@ def write(out, course, plans, plan_failure, res, animation=True):
             "sim_time_s": (s or {}).get("sim_time_s"),
             "timing": {"plan_s": round(res.get("plan_s", 0.0), 2), "fly_s": round(res.get("wall_fly_s", 0.0), 2)},
             "downloads_ms": [round(v, 1) for v in res.get("download_ms", [])],
-            "events": res.get("events", []), "leaps": rows}
+            "metrics": metrics, "events": res.get("events", []), "leaps": rows}
     if s is not None:
         summ["robot"] = robot_found(s, robot)
     if s is None:
