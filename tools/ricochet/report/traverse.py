@@ -93,8 +93,11 @@ def leap_rows(course, plans, plan_failure, res, s, log):
             else:
                 row.update(status="not flown", reason=f"the SIL ended ({how}) before it")
         elif lp is None:
-            row.update(status="not flown", reason="an earlier leap stopped the traverse" if i else
-                       f"the SIL stopped before it ({(s or {}).get('stop_reason', 'no summary')})")
+            # after a caught leap nothing stopped the traverse but the SIL itself (its time limit, say)
+            before_ok = i == 0 or rows[i - 1]["status"] == "caught"
+            row.update(status="not flown", reason=f"the SIL stopped before it was armed "
+                       f"({(s or {}).get('stop_reason', 'no summary')})" if before_ok else
+                       "an earlier leap stopped the traverse")
         else:
             status = "caught" if lp["caught"] else "missed" if lp.get("t_release") is not None else \
                 "fault before take-off"
