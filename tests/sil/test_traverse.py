@@ -44,8 +44,12 @@ def test_three_leaps_caught_and_the_report(sil_bin, tmp_path):
         assert all(abs(x - y) < 0.2 for x, y in zip(a["release"], pl["release"]))
         assert 0 < a["peak_torque"] <= 40.0 + 1e-6
         assert a["energy_at_release"] > a["energy_at_arm"]
-    # continuous: each leap after the first was armed on the swing of the bar just caught (well above rest)
+    # continuous: each leap after the first was armed on the swing of the bar just caught (well above rest), at
+    # the catch (no dwell by default: the first Status frame after it, well under 0.5 s of robot time at 20x)
     assert all(r["achieved"]["energy_at_arm"] > 1.0 for r in s["leaps"][1:])
+    assert s["dwell_s"] == 0.0
+    for prev, r in zip(s["leaps"], s["leaps"][1:]):
+        assert 0.0 <= r["achieved"]["t_arm"] - prev["achieved"]["t_catch"] < 0.5, (prev["achieved"], r["achieved"])
     # the plans went over CAN: three downloads, three arms, in order
     ev = [e[1] for e in s["events"] if e[1].startswith("plan ")]
     assert [e.split()[1:3] for e in ev] == [["1", "downloaded"], ["1", "armed"], ["2", "downloaded"],
