@@ -52,20 +52,26 @@ def test_a_late_sample_is_predicted_to_the_tick(sil_bin, planned, tmp_path, age)
 
 def test_the_summary_reports_what_the_identification_found_not_the_belief(sil_bin, planned, tmp_path):
     """Issue 12: a robot whose link a is heavier towards the shoulder than robot.json says (lc1 0.55 m, I1 0.1 kg
-    m^2). The firmware keeps flying its belief (id_apply is off by default), so the model it flies is robot.json;
-    the summary's "identified" is the identification's own estimate, which sees the heavier link."""
+    m^2). The summary's "identified" is the identification's own estimate, which sees the heavier link; the
+    belief is more than 1 % off, so the firmware flies that estimate (id_apply, on by default): "flown"."""
     s = fly(sil_bin, planned(6.0, 0.0), tmp_path, lc1=0.55, I1=0.1)
     ident, flown = s["firmware_estimates"]["identified"], s["firmware_estimates"]["flown"]
     assert ident["holding"] == "a" and ident["rows"] >= 20 and ident["trusted"], ident
-    assert not ident["applied"]
-    # the belief, flown unchanged: A = I1 + m1 lc1^2 + m2 l1^2 + C, P = m1 lc1 + m2 l1 of robot.json
+    assert ident["applied"]
+    # A = I1 + m1 lc1^2 + m2 l1^2 + C, P = m1 lc1 + m2 l1 of robot.json and of the plant
     c = BELIEF["I2"] + BELIEF["m2"] * BELIEF["lc2"] ** 2
     belief = {"A": BELIEF["I1"] + BELIEF["m1"] * BELIEF["lc1"] ** 2 + BELIEF["m2"] * BELIEF["l1"] ** 2 + c,
               "P": BELIEF["m1"] * BELIEF["lc1"] + BELIEF["m2"] * BELIEF["l1"], "C": c,
               "Q": BELIEF["m2"] * BELIEF["lc2"]}
     plant = {"A": 0.1 + 0.55 ** 2 + 1.0 + c, "P": 0.55 + 1.0, "C": c, "Q": belief["Q"]}
-    for k in ("A", "C", "P", "Q"):
-        assert abs(flown[k] - belief[k]) < 1e-5, (k, flown[k])
+    # the model flown is the estimate's robot; at the end it hangs from bar B, so "flown" is in gripper b's frame,
+    # where link 2 is link a (lc2 measured from the shoulder)
+    r = ident["robot"]
+    assert flown["holding"] == "b"
+    for fk, v in (("m2", r["m1"]), ("m1", r["m2"]), ("I2", r["I1"]), ("I1", r["I2"]),
+                  ("lc2", BELIEF["l1"] - r["lc1"]), ("lc1", BELIEF["l2"] - r["lc2"])):
+        assert abs(flown[fk] - v) < 1e-4, (fk, flown[fk], v)
+    assert s["leaps"][0]["caught"] and s["leaps"][0]["stable"], s["leaps"][0]["outcome"]
     # the estimate moved off the belief towards the plant (A +4.1 %, P +3.3 %) and lands within 0.5 % of it
     for k in ("A", "P"):
         assert ident[k] > belief[k] * 1.02, (k, ident[k], belief[k])
