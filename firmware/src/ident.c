@@ -7,9 +7,11 @@
 #define PRIOR_REL 0.05f     /* the prior: a 5 % change of a parameter ... */
 #define PRIOR_ROWS 1e-4f    /* ... costs 1e-4 of one row's mean square work (the data decide) */
 #define ROWS_MIN 20         /* 4 s of swing */
-#define RESID_MAX 0.02f     /* RMS residual below 2 % of the RMS work per row (sensor noise that the rows do not
-                             * average out shows here first: 9-10 % under the realistic noise, 0.3-0.7 % without) */
-#define SE_MAX 0.002f       /* largest relative standard error of a base parameter that is trusted */
+#define RESID_MAX 0.02f     /* RMS residual below 2 % of the RMS work per row (0.3-0.8 % without noise; the
+                             * realistic noise leaves 7-10 %: not trusted) */
+#define SE_MAX 0.002f       /* largest relative standard error of a base parameter that is trusted (looser, 0.5 %
+                             * with 15 % residual, let friction plants fly a less exact model: friction class
+                             * 51/60 against 60/60) */
 #define CHANGE_MAX 0.3f     /* an estimate 30 % off the belief is not believed */
 #define FRICTION_MAX 2.0f   /* N m s/rad, N m: beyond any joint this robot could have */
 #define BAR_SCALE 1e-3f     /* the bar's friction held near 0: under sensor noise its column (int w1^2) trades
@@ -43,19 +45,21 @@ void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
 {
     const long ph = id->ticks % RC_ID_WINDOW;
     id->ticks++;
-    const float w1 = s->dth1, w2 = s->dth2;
+    const float w1 = s->dth1;
     if (id->ticks > 1) {
-        /* the tick that ends now, by the trapezoid between its two ends' rates: the torque was held over it,
-         * so its work is tau times the shoulder's mean rate (the rate at one end alone biases the work by
-         * half a tick of the swing's change, 0.2-0.4 % of it) */
-        const float u1 = id->w_prev[0], u2 = id->w_prev[1];
-        id->in[0] += 0.5f * (u2 * u2 + w2 * w2) * dt;
-        id->in[1] += 0.5f * (fabsf(u2) + fabsf(w2)) * dt;
-        id->in[2] += 0.5f * (u1 * u1 + w1 * w1) * dt;
-        id->in[3] += tau * 0.5f * (u2 + w2) * dt;
+        /* the tick that ends now. The torque was held over it, so its work is tau times the shoulder's angle
+         * increment: exact, and unbiased under sensor noise (the torque, made from the samples up to the
+         * tick's start, cannot correlate with the noise of its end; tau times a noisy rate can, through the
+         * feedback, and biased the work by several per cent under the realistic noise). The shoulder's friction
+         * columns likewise from its increments; link 1's by the trapezoid of its rates. */
+        const float d2 = s->th2 - id->th2_prev;
+        id->in[0] += d2 * d2 / dt;
+        id->in[1] += fabsf(d2);
+        id->in[2] += 0.5f * (id->w_prev[0] * id->w_prev[0] + w1 * w1) * dt;
+        id->in[3] += tau * d2;
     }
     id->w_prev[0] = w1;
-    id->w_prev[1] = w2;
+    id->th2_prev = s->th2;
     if (ph >= RC_ID_AVG)
         return;
     float e[4];

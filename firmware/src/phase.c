@@ -668,8 +668,13 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
                                   * model), not in a tick that changed phase (the tick budget), the torque that
                                   * acted over the last tick */
         const float tp = b->tau > TAU_MAX ? TAU_MAX : (b->tau < -TAU_MAX ? -TAU_MAX : b->tau);
-        const rc_joint_t raw = raw_joint(b, in);
-        rc_ident_tick(&b->ident, &raw, tp, b->period);
+        /* the sampled angles (their increments make the work), the estimate's rates (the energy at the windows'
+         * ends: a raw differenced rate's noise there scaled the whole estimate down by 2-4 % under the
+         * realistic noise, the errors-in-variables bias of least squares) */
+        rc_joint_t row = raw_joint(b, in);
+        row.dth1 = b->js.dth1;
+        row.dth2 = b->js.dth2;
+        rc_ident_tick(&b->ident, &row, tp, b->period);
     }
     b->tau = tau;
 
