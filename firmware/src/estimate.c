@@ -91,13 +91,17 @@ void rc_est_step(rc_est_t *e, const float z[4], const float acc[2], float age, f
             c->acc_prev = acc[i];
             continue;
         }
-        /* the innovations' spread about their own running mean: noise turns the gains down, a persistent
-         * offset (an estimate that is off, after an impact) must not, or it would keep itself */
-        c->ma += V_EMA * (ea - c->ma);
-        c->mr += V_EMA * (er - c->mr);
+        /* the sensor's noise from the innovations' tick-to-tick changes (half their mean square is the noise
+         * variance for white noise): noise turns the gains down; an offset (an estimate that is off after an
+         * impact) changes them once and must not, or it would keep itself. Each change counts at most ten
+         * times the present variance, so one step cannot swamp it. */
         const float da = ea - c->ma, dr = er - c->mr;
-        c->va += V_EMA * (da * da - c->va);
-        c->vr += V_EMA * (dr * dr - c->vr);
+        c->ma = ea;
+        c->mr = er;
+        const float qa = 0.5f * da * da, qr = 0.5f * dr * dr;
+        const float qa_max = 10.0f * c->va + 0.01f * VA0, qr_max = 10.0f * c->vr + 0.01f * VR0;
+        c->va += V_EMA * ((qa < qa_max ? qa : qa_max) - c->va);
+        c->vr += V_EMA * ((qr < qr_max ? qr : qr_max) - c->vr);
         const float sa = 1.0f / (1.0f + c->va / VA0), sr = 1.0f / (1.0f + c->vr / VR0);
         c->ang += sa * c->ka * ea;
         c->rate += sa * c->kb * ea / dt + sr * c->kc * er;

@@ -226,7 +226,7 @@ static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1,
 #define FIT_WIN 16u
 #define FIT_MIN_ROWS 4u
 #define FIT_PRIOR_REL 0.02f /* the prior's spread: the model's ratios within about 2 % */
-#define FIT_VAR_MIN 1e-8f   /* rad^2: a row's error floor (float rounding, the trapezoid) */
+#define FIT_VAR_MIN 1e-10f  /* rad^2: a row's error floor (the trapezoid over 1 ms steps: ~1e-5 rad per window) */
 #define FIT_RANGE 0.15f     /* a fitted ratio this far (relative) from the model's is not believed */
 void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t *s, float dt)
 {

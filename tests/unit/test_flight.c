@@ -266,11 +266,103 @@ static void test_correction_across_range(void **st)
            corrected, total, 1e3 * worst, 1e3 * worst_open, reported);
 }
 
+/* ---- the flight fits the robot it flies (flight.c: rc_flight_fit_sample) ---- */
+typedef struct {
+    double min_miss, scale, b, g;
+} fit_result_t;
+
+/* Fly plan p from its nominal release on plant sp (link a holding), the firmware believing model m, with or
+ * without the flight's own fit of its inertia ratios and CoM scale. */
+static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool fit)
+{
+    acrobot_sim_t s;
+    sim_init(&s);
+    s.par[0] = *sp;
+    sim_add_bar(&s, p->d, p->h);
+    sim_set_state(&s, p->R.th1, p->R.th2, p->R.dth1, p->R.dth2);
+    rc_flight_t f;
+    rc_gains_t g = {400.0f, 40.0f};
+    rc_inputs_t in;
+    sim_sensors(&s, &in);
+    rc_joint_t j = {in.phi_a, in.q, in.dphi_a, in.dq};
+    rc_flight_start(&f, m, &p->tab, &j, (float)p->d, (float)p->h, (float)p->tf);
+    rc_flight_set_angle_var(&f, 0.0f); /* exact samples: the fit's prior is only the floor, */
+    rc_flight_set_rate_var(&f, 0.0f);  /* and the release rates stay as measured */
+    float th1u = in.phi_a;
+    const int n = (int)(1.3 * p->tf / 1e-3);
+    for (int i = 0; i < n; i++) {
+        sim_sensors(&s, &in);
+        th1u += rc_wrap_pi(in.phi_a - rc_wrap_pi(th1u));
+        j.th1 = th1u; j.th2 = in.q; j.dth1 = in.dphi_a; j.dth2 = in.dq;
+        const float t = (float)(i * 1e-3);
+        if (fit)
+            rc_flight_fit_sample(&f, m, &j, 1e-3f);
+        rc_flight_solve_tick(&f, m, &p->tab, &j, t);
+        if (getenv("FIT_DEBUG") && i % 50 == 0) {
+            double tx, ty;
+            sim_grip_pos(&s, 1, &tx, &ty);
+            const rc_vec2_t e = rc_flight_tip_to_bar(&f, m, &j, t);
+            printf("  t %.3f T %.4f df %+.4f bp %+.4f pm %.4f sc %.5f fitted %d | fw tip err (%.4f %.4f) true (%.4f %.4f)\n",
+                   (double)t, (double)f.T, (double)f.df, (double)f.bp, (double)f.pred_miss, (double)f.com_scale,
+                   (int)f.fitted, (double)e.x, (double)e.y, tx - p->d, ty - p->h);
+        }
+        float tau = rc_flight_torque(&f, m, &p->tab, &j, t, &g);
+        tau = tau > 40.0f ? 40.0f : (tau < -40.0f ? -40.0f : tau);
+        rc_outputs_t o = {0};
+        o.tau = tau;
+        sim_step(&s, &o, 1e-3, 4);
+    }
+    const fit_result_t r = {s.min_miss, (double)f.com_scale, (double)(f.k.c5 / f.k.c2), (double)(f.k.c4 / f.k.c2)};
+    return r;
+}
+
+/* A robot that is not the model: link a heavier and shifted, link b lighter, the inertias 5-8 % off. The
+ * firmware's model has this robot's hanging parameters exactly (A, C, P, Q, as the identification on the bar
+ * finds them) but a total mass 0.5 % high (the hanging dynamics cannot see it): its CoM sits 0.5 % too close to
+ * gripper 1 and, over a long flight, the catch can miss by centimetres. The flight's fit finds the inertia
+ * ratios of its rotation to 0.2 % and the CoM's scale to 0.1 %, and every catch comes within 10 mm. */
+static void test_flight_fits_the_robot_it_flies(void **st)
+{
+    (void)st;
+    acrobot_sim_t s0;
+    sim_init(&s0);
+    sim_params_t sp = s0.par[0];
+    sp.m1 = 1.03; sp.m2 = 0.98; sp.lc1 = 0.515; sp.lc2 = 0.49; sp.I1 = 0.09; sp.I2 = 0.078;
+    const double M = sp.m1 + sp.m2, P = sp.m1 * sp.lc1 + sp.m2 * sp.l1, Q = sp.m2 * sp.lc2;
+    const double C = sp.I2 + sp.m2 * sp.lc2 * sp.lc2, A = sp.I1 + sp.m1 * sp.lc1 * sp.lc1 + sp.m2 * sp.l1 * sp.l1 + C;
+    /* the same A, C, P, Q with m1, m2 both 0.5 % heavier */
+    const double eps = 0.005, m1 = sp.m1 * (1 + eps), m2 = sp.m2 * (1 + eps);
+    const double lc2 = Q / m2, I2 = C - Q * lc2, lc1 = (P - m2 * sp.l1) / m1, I1 = A - C - m1 * lc1 * lc1 - m2 * sp.l1 * sp.l1;
+    rc_model_t m;
+    rc_model_make(&m, (float)m1, (float)m2, (float)sp.l1, (float)sp.l2, (float)lc1, (float)lc2, (float)I1, (float)I2,
+                  (float)sp.g);
+    /* the plant's own flight ratios (flight.c's b' = c5 / c2, g' = c4 / c2 from the parallel axes) */
+    const double alpha = A - (P * P + Q * Q) / M, beta = Q * (sp.l1 - P / M), gamma = C - Q * Q / M;
+    const double b_true = beta / alpha, g_true = gamma / alpha;
+    const size_t cases[] = {3, 4, 5};
+    int missed_without = 0;
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        fplan_t p;
+        make_plan(&p, CASES[cases[c]].R, CASES[cases[c]].d, 0.0, CASES[cases[c]].tf, CASES[cases[c]].th2f_min);
+        const fit_result_t off = fly_fit(&p, &sp, &m, false), on = fly_fit(&p, &sp, &m, true);
+        printf("d=%.2f: model's flight b' %.4f g' %.4f, plant's %.4f %.4f, fitted %.4f %.4f; CoM scale %.5f "
+               "(true %.5f); miss %.1f mm without the fit, %.1f mm with it\n", p.d, (double)(m.c5 / m.c2),
+               (double)(m.c4 / m.c2), b_true, g_true, on.b, on.g, on.scale, 1 + eps, 1e3 * off.min_miss,
+               1e3 * on.min_miss);
+        assert_true(fabs(on.b / b_true - 1) < 0.002 && fabs(on.g / g_true - 1) < 0.002);
+        assert_true(fabs(on.scale - (1 + eps)) < 0.001);
+        assert_true(on.min_miss < 0.010);
+        missed_without += off.min_miss > 0.010;
+    }
+    assert_true(missed_without >= 1); /* the case is one the model alone does not catch */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_zero_correction_is_the_table),
         cmocka_unit_test(test_correction_across_range),
+        cmocka_unit_test(test_flight_fits_the_robot_it_flies),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

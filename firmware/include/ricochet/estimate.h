@@ -14,8 +14,9 @@
 typedef struct {
     float ang, rate;
     float ka, kb, kc;         /* gains at their largest */
-    float va, vr;             /* running variance of the angle and rate innovations (about their mean) */
-    float ma, mr;             /* their running means */
+    float va, vr;             /* running noise variance of the angle and rate samples (from the innovations'
+                               * tick-to-tick changes) */
+    float ma, mr;             /* the last innovations */
     float acc_prev;           /* the model's acceleration a tick ago (the prediction's second order) */
 } rc_obs_chan_t;
 
