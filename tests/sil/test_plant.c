@@ -199,7 +199,7 @@ static double e_min_rest(const sil_plant_t *p)
     return g * (rob.m[1] * ycb + rob.m[0] * yca);
 }
 
-static void test_catch_forms_hinge_at_tip(void **st)
+static void test_catch_forms_hinge_at_the_bar(void **st)
 {
     (void)st;
     sil_plant_t p;
@@ -233,6 +233,11 @@ static void test_catch_forms_hinge_at_tip(void **st)
     sil_vec2_t anchor = m.tip[1];
     sil_plant_measure(&p, &m);
     anchor = m.tip[1];
+    /* the closing jaws centre the bar: the tip is on the bar after the catch, not where the 10 mm error left it */
+    const double centred = hypot(anchor.x - p.bar[1].x, anchor.y - p.bar[1].y);
+    printf("fidelity: after the catch the tip is %.2e m from the bar's centre (caught %.1f mm off)\n", centred,
+           p.ev.dist * 1e3);
+    assert_true(centred < 1e-6);
     double e_after = m.energy, e_min = 1e9, e_max = -1e9, drift = 0;
     assert_true(e_after < e_before);   /* plastic impact */
     for (k = 0; k < 3000; k++) {
@@ -368,7 +373,7 @@ static void test_actuator_limits(void **st)
 /* ---- a plant that differs from the belief (plant file terms, sil/plant_file.h) ---- */
 
 /* Real jaws take grip_close_s to close and hold only a bar that is within the tolerance at that instant: the
- * throw of test_catch_forms_hinge_at_tip (closest approach at t = 0.1 s, 3 m/s) is caught when the command
+ * throw of test_catch_forms_hinge_at_the_bar (closest approach at t = 0.1 s, 3 m/s) is caught when the command
  * leads the approach by the closing time, and missed when it comes at the approach (the tip is 45 mm past). */
 static bool real_jaws_catch(double lead, double close_s)
 {
@@ -540,7 +545,7 @@ int main(void)
         cmocka_unit_test(test_forced_swing_on_gripper_b_matches_rk4),
         cmocka_unit_test(test_free_flight_parabola_and_momentum),
         cmocka_unit_test(test_release_then_flight),
-        cmocka_unit_test(test_catch_forms_hinge_at_tip),
+        cmocka_unit_test(test_catch_forms_hinge_at_the_bar),
         cmocka_unit_test(test_catch_in_a_spinning_flight),
         cmocka_unit_test(test_no_catch_outside_tolerance_or_open),
         cmocka_unit_test(test_actuator_limits),

@@ -357,12 +357,57 @@ static void test_flight_fits_the_robot_it_flies(void **st)
     assert_true(missed_without >= 1); /* the case is one the model alone does not catch */
 }
 
+/* Jaws that close 15 ms after a command given on a 1 ms tick catch at 15 ms + a whole number of ticks: near the
+ * catch the solve holds T on that grid and makes the tip meet the bar there (a tick is 8 mm at 8 m/s). */
+static void test_catch_time_on_the_jaws_grid(void **st)
+{
+    (void)st;
+    const float lead = 0.015f, grid = 0.001f;
+    for (size_t c = 0; c < sizeof CASES / sizeof CASES[0]; c++) {
+        fplan_t p;
+        make_plan(&p, CASES[c].R, CASES[c].d, 0.0, CASES[c].tf, CASES[c].th2f_min);
+        rel_t Rp = p.R;
+        Rp.dth1 *= 1.004; /* a release a little fast: T moves off the plan's */
+        acrobot_sim_t s;
+        sim_init(&s);
+        sim_add_bar(&s, p.d, p.h);
+        sim_set_state(&s, Rp.th1, Rp.th2, Rp.dth1, Rp.dth2);
+        rc_model_t m;
+        rc_model_init(&m, false);
+        rc_flight_t f;
+        const rc_gains_t g = {400.0f, 40.0f};
+        rc_inputs_t in;
+        sim_sensors(&s, &in);
+        rc_joint_t j = {in.phi_a, in.q, in.dphi_a, in.dq};
+        rc_flight_start(&f, &m, &p.tab, &j, (float)p.d, (float)p.h, (float)p.tf);
+        rc_flight_set_catch_grid(&f, grid, lead);
+        float th1u = in.phi_a;
+        for (int i = 0; (float)(i * 1e-3) < f.T - 0.002f; i++) {
+            sim_sensors(&s, &in);
+            th1u += rc_wrap_pi(in.phi_a - rc_wrap_pi(th1u));
+            j.th1 = th1u; j.th2 = in.q; j.dth1 = in.dphi_a; j.dth2 = in.dq;
+            const float t = (float)(i * 1e-3);
+            rc_flight_solve_tick(&f, &m, &p.tab, &j, t);
+            float tau = rc_flight_torque(&f, &m, &p.tab, &j, t, &g);
+            rc_outputs_t o = {0};
+            o.tau = tau > 40.0f ? 40.0f : (tau < -40.0f ? -40.0f : tau);
+            sim_step(&s, &o, 1e-3, 4);
+        }
+        const double n = ((double)f.T - (double)lead) / (double)grid;
+        printf("d=%.2f: catch at T = %.5f s = lead + %.4f ticks, predicted miss %.2f mm\n", p.d, (double)f.T, n,
+               1e3 * (double)f.pred_miss);
+        assert_true(fabs(n - round(n)) < 0.01);
+        assert_true(f.pred_miss < 0.003f);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_zero_correction_is_the_table),
         cmocka_unit_test(test_correction_across_range),
         cmocka_unit_test(test_flight_fits_the_robot_it_flies),
+        cmocka_unit_test(test_catch_time_on_the_jaws_grid),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
