@@ -1,0 +1,55 @@
+"""The catch impact prediction (ricochet.plan.catch) against the ODE SIL: each leap planned, flown from rest through
+the firmware, and the swing energy on bar B just after the catch compared with what the plan predicts.
+
+The SIL's energy just after the impact comes from its per-tick log: the tick of the catch and the one after it
+still carry the impact (the measured energy falls from the flight's level over those two ticks: 74 -> 63 -> 48 J
+at d = 8, h = 0.5); from the second tick on it is smooth (the landing's torque work), so a line through ticks
+2..12 after the catch, taken back to the catch tick, is the energy the impact left. The summary's
+energy_after_catch is the peak over the first second after the catch and so includes the impact's ticks: it is
+an upper bound, not the impact's result. Tolerances: what was measured over 12 gaps (docs/takeoff.md, 'The
+catch')."""
+import numpy as np
+import pytest
+
+from ricochet.cli.fly import fly
+from ricochet.params import load
+from ricochet.plan import catch
+from ricochet.sim import sil
+
+R = load()
+GAPS = [(2.5, 0.5), (4.0, 0.0), (5.0, 0.0), (6.0, 0.0), (8.0, 0.5)]
+
+
+def sil_energy_after_impact(log):
+    """(index of the catch tick, the pre-catch flying state, energy on bar B just after the impact) from a log."""
+    L = sil.read_log(log)
+    t, hold, e = np.array(L["t"]), np.array(L["holding"]), np.array(L["energy"])
+    caught = np.flatnonzero((hold == 1) & (np.array(L["on_bar_b"]) == 1))
+    assert len(caught), "the log has no catch of bar B by gripper 2"
+    kc = int(caught[0])
+    fit = np.polyfit(t[kc + 2:kc + 13] - t[kc], e[kc + 2:kc + 13], 1)
+    pre = [L[k][kc - 1] for k in ("theta1", "theta2", "dtheta1", "dtheta2", "vcom_x", "vcom_y")]
+    post = [L[k][kc + 2] for k in ("theta1", "theta2", "dtheta1", "dtheta2")]
+    return kc, pre, post, float(np.polyval(fit, 0.0))
+
+
+@pytest.mark.parametrize("d,h", GAPS)
+def test_the_predicted_swing_after_the_catch_is_the_sils(d, h, sil_bin, tmp_path):
+    log = tmp_path / "log.csv"
+    plan, r = fly(d, h, log=log, settle=1.0, duration=60.0)
+    leap = r.summary["leaps"][0]
+    assert leap["caught"], leap["outcome"]
+    kc, pre, post, e_sil = sil_energy_after_impact(log)
+    # from the plan alone (its flight's end, before any of it is flown): within 5 % + 0.3 J (measured: 2.5 J at
+    # d = 5, h = 0, where the in-flight correction moved theta2 at the catch by 0.18 rad; median 0.4 J)
+    c = catch.after_plan(R, plan)
+    assert abs(c.energy - e_sil) <= 0.05 * e_sil + 0.3, (c.energy, e_sil)
+    # the impact alone, from the SIL's flying state one tick before the catch: within 2 % + 0.2 J (measured 0.7 J)
+    ci = catch.impact(R, *pre)
+    assert abs(ci.energy - e_sil) <= 0.02 * e_sil + 0.2, (ci.energy, e_sil)
+    # the state in bar B's frame: the posture (angles mod 2 pi, two ticks on) and the rates, which the landing's
+    # torque has had two ticks to move (measured <= 0.8 rad/s)
+    assert abs(np.angle(np.exp(1j * (post[0] - ci.theta1)))) < 0.05 and abs(post[1] - ci.theta2) < 0.05
+    assert abs(post[2] - ci.dtheta1) < 1.0 and abs(post[3] - ci.dtheta2) < 1.0
+    # the summary's figure is the first second's peak, which the impact's own ticks are part of
+    assert leap["energy_after_catch"] >= e_sil - 0.05

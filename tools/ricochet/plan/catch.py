@@ -1,0 +1,127 @@
+"""The catch as an impact: the state and the swing energy on bar B just after gripper 2 grips it (docs/takeoff.md,
+'The catch').
+
+When gripper 2 closes on bar B the bar stops it within the impact: an impulse at gripper 2 (the bar's reaction)
+and one at the shoulder (the joint's reaction, between the links). The shoulder torque is finite, so it gives no
+impulse. Two angular momenta therefore carry through the impact unchanged:
+- the whole robot's about bar B (the only outside impulse acts there);
+- the link that does not hold the bar (link 1, the one that held bar A) about the shoulder (the only impulse on it
+  acts there).
+After the impact gripper 2 is pinned: two rates are left, and those two equations fix them. This is the same
+plastic impact as `leapsim.catch_impact` (the projection of the free chain's velocity onto gripper 2 at rest),
+written out as momentum balances; the tests check one against the other.
+
+The state after it is given in the frame of the new bar, as the firmware takes it after a catch
+(firmware/src/phase.c `caught`, `to_model`): the links swap roles (`Robot.swapped()`: link 2 now holds the bar),
+theta1 is the absolute angle of the new link 1 (bar B -> shoulder) and theta2 the relative shoulder angle,
+    theta1_B = theta1 + theta2 + pi,  theta2_B = -theta2,  theta1_B' = theta1' + theta2',  theta2_B' = -theta2'.
+The energy is the firmware's swing energy on bar B (rc_model_energy of the swapped model): kinetic plus potential,
+zero hanging straight down from bar B at rest; that is the level the next leap's pump starts from.
+
+Frame: as in ricochet.plan.model (angles from the downward vertical, CCW positive, u(phi) = (sin phi, -cos phi)).
+"""
+import math
+from dataclasses import dataclass, asdict
+
+import numpy as np
+
+from ricochet.plan import model as rmodel
+
+
+@dataclass(frozen=True)
+class CatchState:
+    """Just after the catch, in bar B's frame (robot.swapped()); theta1 wrapped to (-pi, pi]."""
+    theta1: float
+    theta2: float
+    dtheta1: float
+    dtheta2: float
+    energy: float          # swing energy on bar B: above hanging at rest from it, J (the firmware's measure)
+    energy_before: float   # the flying robot's energy just before, on the same zero, J
+    tip_speed: float       # gripper 2's speed just before the catch, m/s
+
+    @property
+    def energy_lost(self):
+        """Kinetic energy the impact takes, J."""
+        return self.energy_before - self.energy
+
+    def state(self):
+        return (self.theta1, self.theta2, self.dtheta1, self.dtheta2)
+
+    def to_json(self):
+        return dict(asdict(self), energy_lost=self.energy_lost)
+
+
+def _wrap(a):
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def _cross(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def impact(robot, th1, th2, dth1, dth2, vcx, vcy):
+    """The catch of bar B by gripper 2 from a flying state: (theta1, theta2, theta1', theta2') in bar A's frame and
+    the CoM velocity (vcx, vcy), m/s. Returns a CatchState. Raises ValueError for a non-finite state."""
+    vals = (th1, th2, dth1, dth2, vcx, vcy)
+    if not all(isinstance(v, (int, float, np.floating)) and math.isfinite(v) for v in vals):
+        raise ValueError(f"catch state {vals!r} is not six finite numbers")
+    r = robot
+    a = th1 + th2                                       # absolute angle of link 2 (shoulder -> gripper 2)
+    ua, ub = np.array([math.sin(a), -math.cos(a)]), np.array([math.sin(th1), -math.cos(th1)])
+    da, db = np.array([math.cos(a), math.sin(a)]), np.array([math.cos(th1), math.sin(th1)])   # du/dphi
+    # positions from gripper 2 (the bar): link-2 CoM, shoulder, link-1 CoM
+    c2 = -(r.l2 - r.lc2) * ua
+    sh = -r.l2 * ua
+    c1 = sh - (r.l1 - r.lc1) * ub
+    # velocities before: the pinned-at-gripper-1 velocities plus the translation that gives the CoM its velocity
+    v1 = r.lc1 * db * dth1
+    v2 = r.l1 * db * dth1 + r.lc2 * da * (dth1 + dth2)
+    M = r.m1 + r.m2
+    shift = np.array([vcx, vcy]) - (r.m1 * v1 + r.m2 * v2) / M
+    v1, v2 = v1 + shift, v2 + shift
+    vsh = r.l1 * db * dth1 + shift
+    tip = vsh + r.l2 * da * (dth1 + dth2)
+    w1, w2 = dth1, dth1 + dth2                          # absolute rates of link 1 and link 2
+    # the two momenta before the impact: the robot's about bar B, link 1's about the shoulder
+    L_bar = r.I1 * w1 + r.m1 * _cross(c1, v1) + r.I2 * w2 + r.m2 * _cross(c2, v2)
+    L_sh = r.I1 * w1 + r.m1 * _cross(c1 - sh, v1)
+    # after: gripper 2 at rest; link 2 turns at wa about it, link 1 at wb: linear in (wa, wb)
+    #   v2 = -(l2 - lc2) da wa,  vsh = -l2 da wa,  v1 = vsh - (l1 - lc1) db wb
+    e2a = -(r.l2 - r.lc2) * da
+    esa = -r.l2 * da
+    e1b = -(r.l1 - r.lc1) * db
+    A = np.array([
+        [r.I2 + r.m2 * _cross(c2, e2a) + r.m1 * _cross(c1, esa), r.I1 + r.m1 * _cross(c1, e1b)],
+        [r.m1 * _cross(c1 - sh, esa), r.I1 + r.m1 * _cross(c1 - sh, e1b)],
+    ])
+    wa, wb = np.linalg.solve(A, np.array([L_bar, L_sh]))
+    # bar B's frame: link 2 holds the bar
+    rs = r.swapped()
+    t1, t2, d1, d2 = _wrap(a + math.pi), _wrap(-th2), float(wa), float(wb - wa)
+    e_rest = rmodel.energy_rest(rs)
+    energy = float(rmodel.energy(rs, t1, t2, d1, d2)) - e_rest
+    # before, on the same zero: kinetic of the free chain + potential (the positions do not change in the impact)
+    ke = 0.5 * (r.m1 * v1 @ v1 + r.m2 * v2 @ v2 + r.I1 * w1 * w1 + r.I2 * w2 * w2)
+    pe = float(rmodel.energy(rs, t1, t2, 0.0, 0.0))
+    return CatchState(t1, t2, d1, d2, energy, float(ke) + pe - e_rest, float(np.hypot(*tip)))
+
+
+def flight_end_state(robot, plan):
+    """The flying state the plan ends in at the catch (tf), from its fields (a TakeoffPlan or its fields()):
+    (theta1f, theta2f, theta1'(tf), theta2'(tf), vcx, vcy). The C1 profile ends with theta2' = 0, so theta1'(tf)
+    follows from H0 (eq. 6) at theta2f; the CoM velocity is the release velocity less g tf."""
+    f = plan.fields() if hasattr(plan, "fields") else plan
+    for k in ("theta1f", "theta2f", "tf", "v0", "beta0", "H0"):
+        v = f.get(k)
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"plan field {k} = {v!r}: a catch needs a finished plan's flight end")
+    th2f = f["theta2f"]
+    dth1f = float(rmodel.flight_dtheta1(robot, f["H0"], th2f, 0.0))
+    vcx = f["v0"] * math.cos(f["beta0"])
+    vcy = f["v0"] * math.sin(f["beta0"]) - robot.g * f["tf"]
+    return f["theta1f"], th2f, dth1f, 0.0, vcx, vcy
+
+
+def after_plan(robot, plan):
+    """The CatchState a plan leaves on bar B: the impact from its planned flight end (flight_end_state)."""
+    return impact(robot, *flight_end_state(robot, plan))
