@@ -174,7 +174,9 @@ def test_a_miss_is_reported_as_a_miss(plan4):
 
 
 def test_a_stalled_takeoff_is_reported(plan4):
-    weak = dict(plan4, e_pump=plan4["e_pump"] * 0.2)  # the swing starts far too low to reach theta10
+    # the swing starts far too low to reach theta10 (5 % of the pumped energy: at 20 % the whip plan of this course
+    # still reaches it, the shoulder's work on the take-off shape adding the rest, and misses bar B instead)
+    weak = dict(plan4, e_pump=plan4["e_pump"] * 0.05)
     sim = leapsim.simulate(R, weak)
     assert not sim["caught"] and sim["phase_at_end"] == "takeoff" and "stall" in sim["reason"]
 

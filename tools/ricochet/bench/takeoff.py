@@ -1,6 +1,8 @@
 """`make bench` section for the take-off planner: plans every course of the acceptance grid, flies each in the
 reduced model, and writes a markdown table (per gap: strategy, peak torque, pump energy, release state, flight,
-planning time, misses) to the file given, plus the same rows as JSON next to it."""
+planning time, misses) to the file given, plus the same rows as JSON next to it; then the planning time over
+random courses of the range, each planned without and with a start level e_start (the energy the previous
+random course's catch leaves, ricochet.plan.catch), wall and CPU time (time.process_time) per call."""
 import json
 import math
 import statistics
@@ -8,11 +10,14 @@ import sys
 import time
 from pathlib import Path
 
-from ricochet.plan import leapsim
+import numpy as np
+
+from ricochet.plan import catch, leapsim
 from ricochet.params import load
 from ricochet.plan.takeoff import InfeasibleCourse, plan_takeoff
 
 GRID = [(d, h) for d in (2.5, 3, 4, 5, 6, 7, 8) for h in (-0.5, 0.0, 0.5)]
+N_RANDOM, SEED = 40, 13   # the timing courses: d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m
 CMD = "make bench-takeoff  (.venv/bin/python -m ricochet.bench.takeoff build/bench/takeoff.md)"
 
 
@@ -22,6 +27,11 @@ def row(robot, d, h):
         p = plan_takeoff(d, h, robot=robot)
     except InfeasibleCourse as e:
         return {"d": d, "h": h, "error": str(e), "plan_time_s": time.perf_counter() - t0}
+    return figures(robot, p)
+
+
+def figures(robot, p):
+    d, h = p.d, p.h
     f = p.fields()
     tick = leapsim.simulate(robot, f, release="tick")
     corr = leapsim.simulate(robot, dict(f, e_pump=f["e_pump"] - 0.15), release="tick", correct=True)
@@ -31,9 +41,42 @@ def row(robot, d, h):
             "release": [p.theta10, p.theta20, p.dtheta10, p.dtheta20], "v0": p.v0, "beta0_deg": math.degrees(p.beta0),
             "tf": p.tf, "takeoff_time_s": p.takeoff_time_s, "catch_speed": p.catch_speed,
             "catch_energy": p.catch_energy, "robust": p.robust,
-            "plan_time_s": p.plan_time_s, "miss_mm": p.verify["miss_m"] * 1e3,
+            "plan_time_s": p.plan_time_s, "search": p.search, "miss_mm": p.verify["miss_m"] * 1e3,
             "miss_tick_open_mm": tick["miss_m"] * 1e3,
             "miss_tick_corrected_mm": corr["miss_m"] * 1e3, "corrected_within_limits": corr.get("within_limits")}
+
+
+def timed(robot, d, h, e_start):
+    """One plan_takeoff call: (plan or None, wall s, CPU s)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        p = plan_takeoff(d, h, robot=robot, e_start=e_start)
+    except InfeasibleCourse:
+        p = None
+    return p, time.perf_counter() - t0, time.process_time() - c0
+
+
+def timing(robot, n=N_RANDOM, seed=SEED):
+    """Random courses of the range, each planned without e_start and with the energy the previous course's plan
+    leaves on its bar B (the first course starts from the last one's)."""
+    rng = np.random.default_rng(seed)
+    courses = [(float(d), float(h)) for d, h in zip(rng.uniform(2.5, 8.0, n), rng.uniform(-0.5, 0.5, n))]
+    plain = [timed(robot, d, h, None) for d, h in courses]
+    left = [catch.after_plan(robot, p).energy if p else 0.0 for p, _, _ in plain]
+    started = [timed(robot, d, h, left[i - 1]) for i, (d, h) in enumerate(courses)]
+    out = {}
+    es = left[-1:] + left[:-1]   # the level each course's pump starts from
+    for name, runs in (("without e_start", plain), ("with e_start", started)):
+        ok = [p for p, _, _ in runs if p is not None]
+        out[name] = {"n": n, "planned": len(ok), "robust": sum(p.robust for p in ok),
+                     "from_table": sum(p.search == "table" for p in ok),
+                     "wall_median_s": statistics.median(w for _, w, _ in runs), "wall_max_s": max(w for _, w, _ in runs),
+                     "cpu_median_s": statistics.median(c for _, _, c in runs), "cpu_max_s": max(c for _, _, c in runs),
+                     "peak_torque_median": statistics.median(max(p.peak_torque_takeoff, p.peak_torque_flight)
+                                                             for p in ok),
+                     "pump_median_J": statistics.median(abs(p.e_pump - e) for p, e in zip((r[0] for r in runs), es)
+                                                        if p is not None)}
+    return out
 
 
 def main(argv=None):
@@ -42,6 +85,7 @@ def main(argv=None):
     robot = load()
     rows = [row(robot, d, h) for d, h in GRID]
     ok = [r for r in rows if "error" not in r]
+    tm = timing(robot)
     lines = [
         "## Take-off planner: reachable leaps across the range",
         "",
@@ -52,6 +96,20 @@ def main(argv=None):
         "",
         f"Planned {len(ok)}/{len(rows)}; planning time median {statistics.median(r['plan_time_s'] for r in rows):.2f} s, "
         f"max {max(r['plan_time_s'] for r in rows):.2f} s (one core, shared machine).",
+        "",
+        f"Planning time per `plan_takeoff` call over {N_RANDOM} random courses (`numpy.random.default_rng({SEED})`, "
+        "d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m), without e_start and with e_start = the energy the previous course's "
+        "plan leaves on its bar B (`ricochet.plan.catch.after_plan`); 'pump' is |e_pump - that level| in both rows "
+        "(the pumping or damping the plan asks for):",
+        "",
+        "| e_start | planned | robust | from the table | wall median / max s | CPU median / max s | peak tau median N m |"
+        " pump median J |",
+        "|---|---|---|---|---|---|---|---|",
+    ] + [f"| {k} | {v['planned']}/{v['n']} | {v['robust']} | {v['from_table']} | {v['wall_median_s']:.3f} / "
+         f"{v['wall_max_s']:.2f} | {v['cpu_median_s']:.3f} / {v['cpu_max_s']:.2f} | {v['peak_torque_median']:.1f} |"
+         f" {v['pump_median_J']:.1f} |" for k, v in tm.items()] + [
+        "",
+        "Per gap of the grid:",
         "",
         "| d m | h m | strategy | turns | peak tau take-off / flight N m | max rate rad/s | e_pump J |"
         " release theta1, theta2, rates | v0 m/s, beta0 deg | tf s | catch m/s, J on B | plan s | miss mm | tick mm |"
@@ -71,7 +129,7 @@ def main(argv=None):
             f"{'' if r['robust'] else ' (not robust)'} |")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    out.with_suffix(".json").write_text(json.dumps({"grid": rows, "timing": tm}, indent=1))
     print(f"wrote {out}")
     return 0 if len(ok) == len(rows) else 1
 

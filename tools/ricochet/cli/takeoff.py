@@ -14,13 +14,15 @@ def add_arguments(p):
     p.add_argument("--b", type=float, default=0.0, help="its offset, rad (default 0)")
     p.add_argument("--out", metavar="PLAN.bin", help="write the plan container here")
     p.add_argument("--plan-id", type=int, default=1, help="plan_id in the container (1..2^32-1)")
+    p.add_argument("--e-start", type=float, metavar="J", help="the swing energy the pump starts from (e.g. what "
+                   "the previous catch leaves): the plan prefers e_pump near it (docs/takeoff.md)")
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
 
 
 def run(args):
     try:
         robot = load()
-        plan = plan_takeoff(args.d, args.h, robot=robot, k=args.k, b=args.b)
+        plan = plan_takeoff(args.d, args.h, robot=robot, k=args.k, b=args.b, e_start=args.e_start)
         blob = encode_container(plan.fields(), plan_id=args.plan_id) if args.out else None
     except (InfeasibleCourse, ParamError, ValueError) as e:
         print(f"ricochet takeoff: {e}", file=sys.stderr)
@@ -34,12 +36,15 @@ def run(args):
         p = plan
         print(f"leap d = {p.d:g} m, h = {p.h:g} m: {p.strategy} take-off, {p.body_turns} body turn(s) in flight"
               + ("" if p.robust else "; WARNING: the in-flight correction margins could not be kept"))
-        print(f"  pump to {p.e_pump:.2f} J (back extreme theta1 = {-p.A:.3f} rad), take-off {p.takeoff_time_s:.2f} s")
+        print(f"  pump to {p.e_pump:.2f} J (back extreme theta1 = {-p.A:.3f} rad), take-off {p.takeoff_time_s:.2f} s"
+              + (f"; from a {p.e_start:.2f} J swing" if p.e_start is not None else ""))
         print(f"  release theta1 = {p.theta10:.4f}, theta2 = {p.theta20:.4f} rad, rates {p.dtheta10:.3f}, "
               f"{p.dtheta20:.3f} rad/s; v0 = {p.v0:.3f} m/s at {math.degrees(p.beta0):.1f} deg, H0 = {p.H0:.3f}")
-        print(f"  flight tf = {p.tf:.4f} s to theta2f = {p.theta2f:.4f} rad, catch speed {p.catch_speed:.2f} m/s")
+        print(f"  flight tf = {p.tf:.4f} s to theta2f = {p.theta2f:.4f} rad, catch speed {p.catch_speed:.2f} m/s, "
+              f"{p.catch_energy:.1f} J left on bar B")
         print(f"  peak torque {p.peak_torque_takeoff:.1f} N m take-off, {p.peak_torque_flight:.1f} N m flight; "
               f"max |theta2'| {p.max_rate:.1f} rad/s, max |theta2| {math.degrees(p.max_abs_theta2):.0f} deg")
         print(f"  reduced-model check: miss {p.verify.get('miss_m', float('nan')) * 1e3:.3f} mm; "
-              f"planned in {p.plan_time_s:.2f} s" + (f"; wrote {args.out}" if args.out else ""))
+              f"planned in {p.plan_time_s:.2f} s ({'from the warm-start table' if p.search == 'table' else 'full search'})"
+              + (f"; wrote {args.out}" if args.out else ""))
     return 0

@@ -125,3 +125,23 @@ def flight_end_state(robot, plan):
 def after_plan(robot, plan):
     """The CatchState a plan leaves on bar B: the impact from its planned flight end (flight_end_state)."""
     return impact(robot, *flight_end_state(robot, plan))
+
+
+# firmware/src/phase.c: above e_wrap (the least energy with link 1 pointing up, V(pi, pi) of the holding frame's
+# model) the landing law takes energy out until it is below LAND_OUT_FRAC e_wrap; below e_wrap the swing law
+# blends in from the post-impact state
+LAND_OUT_FRAC = 0.9
+
+
+def wrap_energy(robot):
+    """e_wrap of the robot holding bar B by gripper 2 (the swapped model): V(pi, pi) = 2 g P of that frame."""
+    rs = robot.swapped()
+    return float(rmodel.energy(rs, math.pi, math.pi, 0.0, 0.0) - rmodel.energy_rest(rs))
+
+
+def pump_start_level(robot, state):
+    """The swing level the next leap's pump can start from after this catch, J, by the firmware's landing rule: the
+    post-impact energy, or LAND_OUT_FRAC e_wrap when the impact leaves more than e_wrap (the landing law hands
+    over to the swing once it is below that; it may overshoot lower, so this is the most the next pump keeps)."""
+    ew = wrap_energy(robot)
+    return state.energy if state.energy <= ew else LAND_OUT_FRAC * ew

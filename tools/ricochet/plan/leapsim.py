@@ -136,6 +136,9 @@ def c1_profile(t, tf, th20, th2f, dth20):
 
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+# a lighter rule for the planner's first-order correction rows: theta1 at the catch within 5e-11 rad of the 64-node
+# rule over the warm-start table's plans
+GL_24 = np.polynomial.legendre.leggauss(24)
 
 
 @dataclass
@@ -149,9 +152,10 @@ class Release:
         return (self.th1, self.th2, self.dth1, self.dth2)
 
 
-def flight_end_arrays(m, th1, th2, dth1, dth2, d, h, th2f, tf):
+def flight_end_arrays(m, th1, th2, dth1, dth2, d, h, th2f, tf, gl=None):
     """Vectorised over leading axes: catch residuals (rx, ry) of gripper 2 minus bar B at tf for the C1 profile
-    from release states (th1, th2, dth1, dth2), the theta1 reached at tf and H."""
+    from release states (th1, th2, dth1, dth2), the theta1 reached at tf and H. gl: the Gauss-Legendre (nodes,
+    weights) of the rotation integral (default 64 nodes)."""
     th1, th2, dth1, dth2, th2f, tf = (np.asarray(v, float) for v in (th1, th2, dth1, dth2, th2f, tf))
     P, Q, M = m.P, m.Q, m.M
     xc0 = (P * np.sin(th1) + Q * np.sin(th1 + th2)) / M
@@ -161,10 +165,11 @@ def flight_end_arrays(m, th1, th2, dth1, dth2, d, h, th2f, tf):
     vy = (P * np.sin(th1) * dth1 + Q * np.sin(th1 + th2) * w12) / M
     c0 = np.cos(th2)
     H = (m.k0 + 2 * m.kc * c0) * dth1 + (m.m22 + m.kc * c0) * dth2
-    s = 0.5 * (_GL_X + 1)
+    gx, gw = gl if gl is not None else (_GL_X, _GL_W)
+    s = 0.5 * (gx + 1)
     th2t, dth2t, _ = profiles.evaluate("c1", s, tf[..., None], th2[..., None], th2f[..., None], dth2[..., None])
     rate, _, _ = m.flight_rates(H[..., None], th2t, dth2t, 0.0)
-    th1f = th1 + 0.5 * tf * (rate @ _GL_W)
+    th1f = th1 + 0.5 * tf * (rate @ gw)
     xc = xc0 + vx * tf
     yc = yc0 + vy * tf - 0.5 * m.g * tf ** 2
     x, y = m.tip2(xc, yc, th1f, th2f)
@@ -232,25 +237,45 @@ def constraint_terms(model, th1, phi, dphi, ddphi, cos=np.cos, sin=np.sin):
     return D, C, G, d12, s2
 
 
+def _cumulative_integral(f, h):
+    """Integral of f from the first node to each node of a uniform grid (spacing h, one per leading row; the grid
+    on the last axis), fourth order: Simpson's rule up to each even node, the three-point half-panel rule
+    h/12 (5 f0 + 8 f1 - f2) to each odd one (and its mirror image for the last node of an even count)."""
+    n = f.shape[-1]
+    h = np.asarray(h, float)[..., None]
+    out = np.zeros_like(f)
+    if n < 3:
+        out[..., 1:] = 0.5 * h * (f[..., 1:] + f[..., :-1])
+        return out
+    f0, f1, f2 = f[..., 0:n - 2:2], f[..., 1:n - 1:2], f[..., 2:n:2]
+    cs = np.cumsum((f0 + 4 * f1 + f2) * (h / 3), axis=-1)
+    out[..., 2:n:2] = cs
+    out[..., 3:n - 1:2] = cs[..., :(n - 3) // 2] + (5 * f[..., 2:n - 2:2] + 8 * f[..., 3:n - 1:2] + f[..., 4:n:2] * -1) * (h / 12)
+    out[..., 1] = (5 * f[..., 0] + 8 * f[..., 1] - f[..., 2]) * (h[..., 0] / 12)
+    if n % 2 == 0:   # the last node is odd: from the even node before it, the half-panel read backwards
+        out[..., n - 1] = out[..., n - 2] + (-f[..., n - 3] + 8 * f[..., n - 2] + 5 * f[..., n - 1]) * (h[..., 0] / 12)
+    return out
+
+
 def takeoff_exact(model, th, phi, dphi, ddphi):
     """Ideal tracking of theta2 = phi(theta1) from rest at th[0] (the pump's back extreme); the grid is the
-    last axis, leading axes batch independent swings.
+    last axis (uniform), leading axes batch independent swings.
 
     On the constraint, (1) reads D theta1'' + C theta1'^2 + G = 0 with D = d11 + d12 phi',
     C = d12 phi'' - w3 sin(phi) phi' (2 + phi'), G = phi1. With w = theta1'^2/2 (theta1'' = dw/dtheta1):
-    dw/dtheta1 = -(2C/D) w - G/D, linear in w; solved by its integrating factor on the grid th.
+    dw/dtheta1 = -(2C/D) w - G/D, linear in w; solved by its integrating factor on the grid th, both integrals
+    to fourth order (_cumulative_integral: 241 nodes are about 100 times closer to the exact release rate than
+    801 by the trapezoidal rule).
     Returns w, theta1'', the torque (2) and D along th.
     """
     th2 = phi
     D, C, G, d12, s2 = constraint_terms(model, th, phi, dphi, ddphi)
     a = 2 * C / D
     bb = G / D
-    dth = np.diff(th, axis=-1)
-    z0 = np.zeros(th.shape[:-1] + (1,))
-    F = np.concatenate((z0, np.cumsum(0.5 * (a[..., 1:] + a[..., :-1]) * dth, axis=-1)), axis=-1)
+    hstep = th[..., 1] - th[..., 0]
+    F = _cumulative_integral(a, hstep)
     eF = np.exp(F)
-    ig = bb * eF
-    Gi = np.concatenate((z0, np.cumsum(0.5 * (ig[..., 1:] + ig[..., :-1]) * dth, axis=-1)), axis=-1)
+    Gi = _cumulative_integral(bb * eF, hstep)
     w = -Gi / eF
     ddth1 = -a * w - bb
     dd2 = ddphi * 2 * w + dphi * ddth1
@@ -287,6 +312,34 @@ def hermite(x0, x1, y, m, x):
     return v, dv, ddv
 
 
+def hermite_array(x0, x1, y, m, x):
+    """hermite() at an array of points x (vectorised; the same segments and end extension)."""
+    y, m, x = np.asarray(y, float), np.asarray(m, float), np.asarray(x, float)
+    n = len(y)
+    hstep = (x1 - x0) / (n - 1)
+    u = (x - x0) / hstep
+    i = np.clip(np.floor(u).astype(int), 0, n - 2)
+    t = u - i
+    y0, y1, m0, m1 = y[i], y[i + 1], m[i] * hstep, m[i + 1] * hstep
+    t2, t3 = t * t, t * t * t
+    v = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * m1
+    dv = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * m1) / hstep
+    ddv = ((12 * t - 6) * y0 + (6 * t - 4) * m0 + (-12 * t + 6) * y1 + (6 * t - 2) * m1) / hstep ** 2
+    return v, dv, ddv
+
+
+def _segment_cubics(x0, x1, y, m):
+    """Per segment of hermite()'s table, the cubic in the local coordinate t in [0, 1] as Python floats
+    (c0, c1, c2, c3): value = c0 + t (c1 + t (c2 + t c3)); the per-tick loop of simulate() evaluates these."""
+    n = len(y)
+    hs = (x1 - x0) / (n - 1)
+    out = []
+    for i in range(n - 1):
+        y0, y1, m0, m1 = float(y[i]), float(y[i + 1]), float(m[i]) * hs, float(m[i + 1]) * hs
+        out.append((y0, m0, -3 * y0 - 2 * m0 + 3 * y1 - m1, 2 * y0 + m0 - 2 * y1 + m1))
+    return hs, out
+
+
 def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, flight_dt=None):
     """Fly one plan in the reduced model the way the firmware does.
 
@@ -294,7 +347,9 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
     (Hermite), ideal tracking, RK4 with step dt. release='exact': at theta1 = theta10 (located inside the step);
     release='tick': at the first step ending past it (a firmware ticking every dt).
     Flight: theta2(t) from the flight table (or, with correct=True, the C1 profile re-planned by Newton from the
-    reached release state, as the firmware's in-flight correction does), theta1 by RK4 of (6), CoM parabola.
+    reached release state, as the firmware's in-flight correction does), theta1 by RK4 of (6) (Simpson's rule on
+    each step: theta1' depends on time only through the profile, so all steps are one vectorised evaluation),
+    CoM parabola.
     Returns a dict with the reached release state, its error against the plan, the closest approach of
     gripper 2 to bar B ('miss_m'), 'caught' (miss <= tol), peak torques, rates and angles against the limits.
     """
@@ -304,22 +359,45 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
     to_y = np.asarray(plan["to_theta2"], float)
     to_m = np.asarray(plan["to_slope"], float)
     x0, x1 = plan["theta1_to"], plan["theta10"]
+    hs, segs = _segment_cubics(x0, x1, to_y, to_m)
+    last = len(segs) - 1
+    w1, w2, w3, g = m.w1, m.w2, m.w3, m.g
+    gw4, gw5, w12 = m.g * m.w4, m.g * m.w5, m.w1 + m.w2
+    cos, sin, floor = math.cos, math.sin, math.floor
 
     def constrained(th1, dth1):
-        phi, dphi, ddphi = hermite(x0, x1, to_y, to_m, th1)
-        D, C, G, d12, s2 = constraint_terms(m, th1, phi, dphi, ddphi, math.cos, math.sin)
-        dd1 = -(C * dth1 * dth1 + G) / D
-        dd2 = ddphi * dth1 * dth1 + dphi * dd1
-        tau = d12 * dd1 + m.w2 * dd2 + m.w3 * s2 * dth1 * dth1 + m.g * m.w5 * math.sin(th1 + phi)
+        # hermite() on the take-off table and constraint_terms() for one state, written out for the tick loop
+        u = (th1 - x0) / hs
+        i = int(floor(u))
+        i = 0 if i < 0 else (last if i > last else i)
+        t = u - i
+        c0, c1, c2, c3 = segs[i]
+        phi = c0 + t * (c1 + t * (c2 + t * c3))
+        dphi = (c1 + t * (2 * c2 + 3 * t * c3)) / hs
+        ddphi = (2 * c2 + 6 * t * c3) / (hs * hs)
+        c2_, s2 = cos(phi), sin(phi)
+        d12 = w2 + w3 * c2_
+        D = w12 + 2 * w3 * c2_ + d12 * dphi
+        C = d12 * ddphi - w3 * s2 * dphi * (2 + dphi)
+        g12 = gw5 * sin(th1 + phi)
+        G = gw4 * sin(th1) + g12
+        v2 = dth1 * dth1
+        dd1 = -(C * v2 + G) / D
+        dd2 = ddphi * v2 + dphi * dd1
+        tau = d12 * dd1 + w2 * dd2 + w3 * s2 * v2 + g12
         return dd1, phi, dphi, tau
 
-    def rk4(th1, dth1, hs):
-        k1 = (dth1, constrained(th1, dth1)[0])
-        k2 = (dth1 + 0.5 * hs * k1[1], constrained(th1 + 0.5 * hs * k1[0], dth1 + 0.5 * hs * k1[1])[0])
-        k3 = (dth1 + 0.5 * hs * k2[1], constrained(th1 + 0.5 * hs * k2[0], dth1 + 0.5 * hs * k2[1])[0])
-        k4 = (dth1 + hs * k3[1], constrained(th1 + hs * k3[0], dth1 + hs * k3[1])[0])
-        return (th1 + hs / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-                dth1 + hs / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+    def rk4(th1, dth1, h_, a1=None):
+        if a1 is None:
+            a1 = constrained(th1, dth1)[0]
+        v2 = dth1 + 0.5 * h_ * a1
+        a2 = constrained(th1 + 0.5 * h_ * dth1, v2)[0]
+        v3 = dth1 + 0.5 * h_ * a2
+        a3 = constrained(th1 + 0.5 * h_ * v2, v3)[0]
+        v4 = dth1 + h_ * a3
+        a4 = constrained(th1 + h_ * v3, v4)[0]
+        return (th1 + h_ / 6 * (dth1 + 2 * v2 + 2 * v3 + v4),
+                dth1 + h_ / 6 * (a1 + 2 * a2 + 2 * a3 + a4))
 
     th1, dth1, t = -A, 0.0, 0.0
     peak_to, max_rate_to, max_th2 = 0.0, 0.0, abs(b - k * A)
@@ -329,7 +407,7 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
         peak_to = max(peak_to, abs(tau))
         max_rate_to = max(max_rate_to, abs(dphi * dth1))
         max_th2 = max(max_th2, abs(phi))
-        n1, nd1 = rk4(th1, dth1, dt)
+        n1, nd1 = rk4(th1, dth1, dt, dd1)
         if nd1 <= 0 and n1 < x1:
             result.update(caught=False, reason="the take-off swing stalls before the release angle",
                           phase_at_end="takeoff", miss_m=float("inf"))
@@ -376,33 +454,26 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
         tf = plan["tf"]
         fy = np.asarray(plan["fl_theta2"], float)
         fm = np.asarray(plan["fl_dtheta2"], float)
-        prof = lambda tt: hermite(0.0, tf, fy, fm, min(tt, tf))
+        prof = lambda tt: hermite_array(0.0, tf, fy, fm, np.minimum(tt, tf))
     H = float(m.momentum(rel.th2, rel.dth1, rel.dth2))
     xc0, yc0 = m.com(rel.th1, rel.th2)
     vx, vy = m.com_velocity(*rel.as_tuple())
     fdt = flight_dt or dt
     nsteps = int(math.ceil(tf / fdt))
     ts = np.linspace(0.0, tf, nsteps + 1)
-    # theta1' depends on time only through the profile: RK4 in time is Simpson's rule on each step
-    def rate(tt):
-        th2, dth2, ddth2 = prof(tt)
-        dth1_, _, tau_ = m.flight_rates(H, th2, dth2, ddth2)
-        return float(dth1_), th2, dth2, float(tau_)
-    th1f = rel.th1
-    peak_fl, max_rate_fl = 0.0, 0.0
-    r0 = rate(0.0)
-    for i in range(nsteps):
-        ta, tb = ts[i], ts[i + 1]
-        rm, rb = rate(0.5 * (ta + tb)), rate(tb)
-        th1f = th1f + (tb - ta) / 6 * (r0[0] + 4 * rm[0] + rb[0])
-        for rr in (rm, rb):
-            peak_fl = max(peak_fl, abs(rr[3]))
-            max_rate_fl = max(max_rate_fl, abs(rr[2]))
-            max_th2 = max(max_th2, abs(rr[1]))
-        r0 = rb
+    # the step ends and midpoints in one evaluation: theta1' = (H - M12 theta2') / M11 along the profile
+    tt = np.empty(2 * nsteps + 1)
+    tt[0::2] = ts
+    tt[1::2] = 0.5 * (ts[:-1] + ts[1:])
+    th2t, dth2t, ddth2t = prof(tt)
+    rate, _, tau_t = m.flight_rates(H, th2t, dth2t, ddth2t)
+    th1f = rel.th1 + float(np.sum(np.diff(ts) / 6 * (rate[0:-1:2] + 4 * rate[1::2] + rate[2::2])))
+    peak_fl = float(np.max(np.abs(tau_t[1:])))
+    max_rate_fl = float(np.max(np.abs(dth2t[1:])))
+    max_th2 = max(max_th2, float(np.max(np.abs(th2t[1:]))))
     xc = xc0 + vx * tf
     yc = yc0 + vy * tf - 0.5 * m.g * tf ** 2
-    th2_end = prof(tf)[0]
+    th2_end = float(th2t[-1])
     xt, yt = m.tip2(xc, yc, th1f, th2_end)
     miss = math.hypot(xt - d, yt - h)
     lim = robot

@@ -35,6 +35,21 @@ class InfeasibleCourse(ValueError):
     """No reachable take-off and catch within the limits for this course; the message says why."""
 
 
+# With a given start level e_start the objective is z + START_WEIGHT |e_pump - e_start| / e_top (docs/takeoff.md,
+# 'From a given swing'): one e_top of pumping is worth START_WEIGHT of tau_max in peak torque
+START_WEIGHT = 1.0
+# stage 2's stopping rule: SLSQP stops once its iterate is feasible to these (catch rows x 10 in m, other rows
+# scaled to O(1)) and f settles to STAGE2_FTOL. Stage 2 aims 2 % inside every row and the verdict polishes the
+# catch by Newton and judges the nominal rows to 1e-4, so tighter stops only add iterations: (1e-10, 1e-8) took
+# 2.2 times the CPU time of these over 16 random courses from the warm-start table, for the same plans within
+# 0.05 N m of peak torque
+STAGE2_CTOL = (1e-6, 1e-4)
+STAGE2_FTOL = 1e-5
+# a pinned pump energy (plan_takeoff(e_pump=...)) keeps A within this of its value (rad; SLSQP fails on equal
+# bounds): e_pump within about 1e-5 J
+PIN_WIDTH = 1e-6
+
+
 @dataclass
 class Margins:
     """Headroom kept below the robot's limits so tracking error and the in-flight correction have room."""
@@ -91,6 +106,9 @@ class TakeoffPlan:
     plan_time_s: float
     verify: dict = field(default_factory=dict)
     robust: bool = True      # the in-flight correction margins (Margins.tick_dtheta1 .. corr_step_miss) hold
+    objective: float = 0.0   # the optimiser's objective at the plan (z + the energy term)
+    e_start: float = None    # the swing level the plan was asked to start from (None: not given)
+    search: str = "full"     # "table": stage 2 from the warm-start table; "full": the multi-start search
 
     def fields(self):
         """The plan container's fields (docs/plan-container.md)."""
@@ -133,7 +151,7 @@ def bernstein(n, s):
 class _Problem:
     """The optimisation problem for one course; x = (A, theta10, c_2..c_N, theta2f, tf, z)."""
 
-    def __init__(self, robot, d, h, k, b, degree, margins, n_grid=801, n_check=30, n_flight_check=24):
+    def __init__(self, robot, d, h, k, b, degree, margins, n_grid=241, n_check=30, n_flight_check=24, n_fine=801):
         self.robot, self.m = robot, Model(robot)
         self.d, self.h, self.k, self.b = d, h, k, b
         self.N = degree
@@ -141,11 +159,14 @@ class _Problem:
         self.s = np.linspace(0.0, 1.0, n_grid)
         B, dB, ddB = bernstein(degree, self.s)
         self.B, self.dB, self.ddB = B[:, 2:], dB[:, 2:], ddB[:, 2:]
+        self.n_fine = n_fine   # the finished plan's figures (peak torque, rate, angle) on a finer grid
         self.ic = np.unique(np.linspace(0, n_grid - 1, n_check + 1).astype(int))
         self.iprog = self.ic[self.s[self.ic] >= 0.1]
         self.nfc = n_flight_check
         self.nc = degree - 1
         self.nx = 2 + self.nc + 3
+        self.pin_A = None    # a fixed pump amplitude (a fixed e_pump): bounds() pins A there
+        self.ns = 0          # 1 with a start level: x then has the slack s >= |e_pump - e_start| / e_top before z
         self.a_top = self.m.pump_top(k, b)
         self.e_top = float(self.m.potential(-self.a_top, b - k * self.a_top))
         self.e_max = margins.energy_frac * self.e_top
@@ -155,6 +176,7 @@ class _Problem:
         self.rate_lim = margins.rate * robot.rate_max
         self.tau_scale = robot.tau_max
         self._cache_key, self._cache_val = None, None
+        self.e_start, self.start_weight = None, START_WEIGHT
         self.robust = True
         # the optimiser keeps every row but the peak-torque epigraph this far inside its limit; the verdict
         # (accept) judges the nominal rows, so an optimum that SLSQP leaves a hair outside its own constraints
@@ -163,16 +185,23 @@ class _Problem:
         self.ntau = 2 * (len(self.ic) + n_flight_check + 1)
 
     # -- the shape and its take-off swing --
-    def shape(self, A, th10, c):
+    def shape(self, A, th10, c, fine=False):
+        if fine:
+            if not hasattr(self, "_fine"):
+                s = np.linspace(0.0, 1.0, self.n_fine)
+                self._fine = (s,) + tuple(b_[:, 2:] for b_ in bernstein(self.N, s))
+            s, B, dB, ddB = self._fine
+        else:
+            s, B, dB, ddB = self.s, self.B, self.dB, self.ddB
         L = th10 + A
-        th = -A + L * self.s
-        phi = self.k * th + self.b + self.B @ c
-        dphi = self.k + (self.dB @ c) / L
-        ddphi = (self.ddB @ c) / L ** 2
+        th = -A + L * s
+        phi = self.k * th + self.b + B @ c
+        dphi = self.k + (dB @ c) / L
+        ddphi = (ddB @ c) / L ** 2
         return th, phi, dphi, ddphi
 
-    def takeoff(self, A, th10, c):
-        th, phi, dphi, ddphi = self.shape(A, th10, c)
+    def takeoff(self, A, th10, c, fine=False):
+        th, phi, dphi, ddphi = self.shape(A, th10, c, fine)
         w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi)
         return th, phi, dphi, ddphi, w, tau, D
 
@@ -182,7 +211,30 @@ class _Problem:
         return Release(float(th[-1]), float(phi[-1]), v, float(dphi[-1]) * v)
 
     def unpack(self, x):
-        return x[0], x[1], np.asarray(x[2:2 + self.nc]), x[2 + self.nc], x[3 + self.nc], x[4 + self.nc]
+        return x[0], x[1], np.asarray(x[2:2 + self.nc]), x[2 + self.nc], x[3 + self.nc], x[-1]
+
+    def set_start(self, e_start, weight):
+        """Plan from a given swing level: the objective becomes z + weight s with the slack s >= |e_pump - e_start|
+        / e_top (two rows, an epigraph like z's: smooth, where |.| itself has a kink at the optimum whenever the
+        plan can start right at e_start)."""
+        self.e_start, self.start_weight = float(e_start), float(weight)
+        if not self.ns:
+            self.ns, self.nx = 1, self.nx + 1
+
+    def start_gap(self, A):
+        """(e_pump - e_start) / e_top for pump amplitudes A (any shape)."""
+        return (self.m.potential(-A, self.b - self.k * A) - self.e_start) / self.e_top
+
+    def with_slack(self, x):
+        """A point of the problem without the slack (a seed, a table entry) made a point of this one: s = the gap."""
+        x = np.asarray(x, float)
+        if not self.ns or len(x) == self.nx:
+            return x
+        return np.concatenate([x[:-1], [abs(float(self.start_gap(x[0])))], x[-1:]])
+
+    def without_slack(self, x):
+        x = np.asarray(x, float)
+        return np.concatenate([x[:-2], x[-1:]]) if self.ns and len(x) == self.nx else x
 
     # -- constraints: equalities (the catch) and inequalities (<= 0), both scaled to O(1); batched over rows of X --
     def constraints_batch(self, X):
@@ -192,17 +244,17 @@ class _Problem:
     def _constraints_batch(self, X):
         A, th10 = X[:, 0:1], X[:, 1:2]
         c = X[:, 2:2 + self.nc]
-        th2f, tf, z = X[:, 2 + self.nc], X[:, 3 + self.nc], X[:, 4 + self.nc:5 + self.nc]
+        th2f, tf, z = X[:, 2 + self.nc], X[:, 3 + self.nc], X[:, -1:]
         L = th10 + A
         th = -A + L * self.s
         phi = self.k * th + self.b + c @ self.B.T
         dphi = self.k + (c @ self.dB.T) / L
         ddphi = (c @ self.ddB.T) / L ** 2
-        w, _, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi)
+        w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi)
         v = np.sqrt(np.maximum(2 * w, 0.0))
         r1, r2, r3, r4 = th[:, -1], phi[:, -1], v[:, -1], dphi[:, -1] * v[:, -1]
         rx, ry, _, _ = leapsim.flight_end_arrays(self.m, r1, r2, r3, r4, self.d, self.h, th2f, tf)
-        corr = (self.correction_size(r1, r2, r3, r4, th2f, tf, w, dphi, ddphi, th) if self.robust
+        corr = (self.correction_size(r1, r2, r3, r4, th2f, tf, ddth1[:, -1], dphi, ddphi) if self.robust
                 else np.zeros((len(r1), 0)))
         f2, fr, ftau = leapsim.flight_profile_stats(self.m, Release(r1, r2, r3, r4), th2f, tf, self.nfc)
         i = self.ic
@@ -219,6 +271,10 @@ class _Problem:
             corr - 1.0,
         ], axis=1)
         ineq[:, self.ntau:] += self.backoff
+        if self.ns:   # the start level's epigraph, +-gap <= s (not backed off: like z's rows, it only measures)
+            gap = self.start_gap(A[:, 0])
+            sl = X[:, 4 + self.nc]
+            ineq = np.concatenate([ineq, np.stack([gap - sl, -gap - sl], axis=1)], axis=1)
         eq = np.stack([rx, ry], axis=1)
         # a shape whose constrained swing breaks down (D -> 0, overflow) reads as a large violation, not NaN
         bad = ~(np.all(np.isfinite(ineq), axis=1) & np.all(np.isfinite(eq), axis=1))
@@ -227,7 +283,7 @@ class _Problem:
             eq[bad] = np.where(np.isfinite(eq[bad]), eq[bad], 1e3)
         return eq, ineq
 
-    def correction_size(self, r1, r2, r3, r4, th2f, tf, w, dphi, ddphi, th):
+    def correction_size(self, r1, r2, r3, r4, th2f, tf, th1dd, dphi, ddphi):
         """How far the in-flight correction must move (theta2f, tf) for the release errors the firmware will
         meet, to first order: dy = -J^-1 R p, with J = d(catch)/d(theta2f, tf), R = d(catch)/d(release) and p
         one of: a later release along the swing (a control tick plus timing), a 1 % error in the release rates,
@@ -241,7 +297,7 @@ class _Problem:
         X = np.repeat(base[:, None, :], 7, axis=1)
         X[:, 1:, :] += np.diag(eps)[None, :, :]
         rx, ry, _, _ = leapsim.flight_end_arrays(self.m, *(X[..., j] for j in range(4)), self.d, self.h,
-                                                 X[..., 4], X[..., 5])
+                                                 X[..., 4], X[..., 5], gl=leapsim.GL_24)
         R = np.stack([rx, ry], axis=-1)                       # (nb, 7, 2)
         D = (R[:, 1:, :] - R[:, :1, :]) / eps[None, :, None]  # (nb, 6, 2): d(catch)/d(each variable)
         Jr = np.transpose(D[:, :4, :], (0, 2, 1))             # (nb, 2, 4)
@@ -249,7 +305,6 @@ class _Problem:
         # release errors: along the swing (a later release by tick_dtheta1), the rates x (1 +- 1 %), the shoulder
         # off by +-(0.01 rad, 0.2 rad/s)
         v = np.maximum(r3, 1e-3)
-        th1dd = self._release_accel(w, dphi, ddphi, th)
         z = np.zeros_like(v)
         along = np.stack([np.ones_like(v), dphi[:, -1], th1dd / v,
                           (ddphi[:, -1] * v * v + dphi[:, -1] * th1dd) / v], axis=1) * mg.tick_dtheta1
@@ -269,13 +324,9 @@ class _Problem:
         # fold of the catch equations, where the catch disappears, is close)
         rel1, y1 = np.stack(rel1, axis=1), np.stack(y1, axis=1)
         ex, ey, _, _ = leapsim.flight_end_arrays(self.m, *(rel1[..., j] for j in range(4)), self.d, self.h,
-                                                 y1[..., 0], y1[..., 1])
+                                                 y1[..., 0], y1[..., 1], gl=leapsim.GL_24)
         out.append((ex ** 2 + ey ** 2) / mg.corr_step_miss ** 2)
         return np.concatenate([np.stack(out[:5], axis=1), out[5]], axis=1)
-
-    def _release_accel(self, w, dphi, ddphi, th):
-        """theta1'' at the release from the last two grid points of w (dw/dtheta1 = theta1'')."""
-        return (w[:, -1] - w[:, -2]) / (th[:, -1] - th[:, -2])
 
     def constraints(self, x):
         eq, ineq = self.constraints_batch(np.asarray(x, float)[None, :])
@@ -283,6 +334,9 @@ class _Problem:
 
     def objective(self, x):
         A, z = x[0], x[-1]
+        if self.ns:
+            # the swing level the pump starts from is given: the least pumping (or damping) from it
+            return z + self.start_weight * x[4 + self.nc]
         e = float(self.m.potential(-A, self.b - self.k * A))
         return z + 0.02 * e / self.e_top
 
@@ -300,8 +354,10 @@ class _Problem:
         return self._cache_val
 
     def bounds(self):
-        lo = [self.A_min, -0.3] + [-6.0] * self.nc + [-self.theta_lim, 0.1, 0.0]
-        hi = [self.A_max, 2.6] + [6.0] * self.nc + [self.theta_lim, 2.5, self.mg.torque]
+        a_lo, a_hi = ((self.pin_A - PIN_WIDTH, self.pin_A + PIN_WIDTH) if self.pin_A is not None
+                      else (self.A_min, self.A_max))
+        lo = [a_lo, -0.3] + [-6.0] * self.nc + [-self.theta_lim, 0.1] + [0.0] * self.ns + [0.0]
+        hi = [a_hi, 2.6] + [6.0] * self.nc + [self.theta_lim, 2.5] + [2.0] * self.ns + [self.mg.torque]
         return np.array(lo), np.array(hi)
 
     def violation(self, x):
@@ -327,10 +383,12 @@ class _Problem:
         xp[-1] = 0.0
         _, ineq = self.constraints(xp)
         xp[-1] = float(np.max(ineq[:self.ntau]))    # with z = 0 the epigraph rows read |tau| / tau_max
+        if self.ns:
+            xp[4 + self.nc] = abs(float(self.start_gap(xp[0])))
         ev, iv = self.violation(xp)
         return xp if ev <= 1e-9 and iv <= tol and xp[-1] <= self.mg.torque + tol else None
 
-    def solve(self, x0, maxeval=400):
+    def solve(self, x0, maxeval=400, ftol=1e-7, xtol=1e-7, ctol=(1e-10, 1e-8)):
         lo, hi = self.bounds()
         j = 2 + self.nc                       # theta2f keeps its start's sign, at least catch_bend from 0
         if x0[j] >= 0:
@@ -348,11 +406,16 @@ class _Problem:
             last[0] = x.copy()
             f0 = self.objective(x)
             if grad.size:
-                for j in range(len(x)):
-                    hs = 1e-7 * max(1.0, abs(x[j]))
+                # the objective is z + (weight) s, or z + 0.02 e(A) / e_top: only A needs a difference
+                grad[:] = 0.0
+                grad[-1] = 1.0
+                if self.ns:
+                    grad[4 + self.nc] = self.start_weight
+                else:
+                    hs = 1e-7 * max(1.0, abs(x[0]))
                     xp = x.copy()
-                    xp[j] += hs
-                    grad[j] = (self.objective(xp) - f0) / hs
+                    xp[0] += hs
+                    grad[0] = (self.objective(xp) - f0) / hs
             return f0
 
         def feq(result, x, grad):
@@ -370,14 +433,14 @@ class _Problem:
         neq = 2
         nin = len(self.constraints(x0)[1])
         opt.set_min_objective(fobj)
-        opt.add_equality_mconstraint(feq, [1e-10] * neq)
-        opt.add_inequality_mconstraint(fin, [1e-8] * nin)
-        opt.set_xtol_rel(1e-7)
-        opt.set_ftol_abs(1e-7)
+        opt.add_equality_mconstraint(feq, [ctol[0]] * neq)
+        opt.add_inequality_mconstraint(fin, [ctol[1]] * nin)
+        opt.set_xtol_rel(xtol)
+        opt.set_ftol_abs(ftol)
         opt.set_maxeval(maxeval)
         try:
             x = opt.optimize(x0)
-        except (nlopt.RoundoffLimited, RuntimeError, ValueError):
+        except (nlopt.RoundoffLimited, nlopt.runtime_error, RuntimeError, ValueError):
             x = last[0]   # SLSQP stopped on round-off: its last iterate is judged by the caller's feasibility check
         return np.asarray(x)
 
@@ -401,7 +464,7 @@ def _seed_shapes(prob):
     s = prob.s
     P = np.linalg.pinv(prob.B)
     seeds = []
-    A = prob.A_max
+    A = prob.A_max if prob.pin_A is None else prob.pin_A
     for th10 in SEED_RELEASE_ANGLES:
         L = th10 + A
         for name, th20, ratio in SEED_FAMILIES:
@@ -470,8 +533,18 @@ def _score(prob, x):
 
 def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
                  n_starts=3, n_solutions=1, max_starts=10, enough_starts=4, give_up_starts=10, stage2_rounds=4,
-                 stage2_backoff=0.02, verify=True):
-    """Plan one leap from bar A to bar B = (d, h): returns a TakeoffPlan or raises InfeasibleCourse."""
+                 stage2_backoff=0.02, verify=True, e_start=None, start_weight=START_WEIGHT, table=None,
+                 fallback=True, e_pump=None):
+    """Plan one leap from bar A to bar B = (d, h): returns a TakeoffPlan or raises InfeasibleCourse.
+
+    e_start: the swing energy (J above hanging at rest) the robot has when this leap's pump starts, e.g. the
+    energy a previous catch leaves (ricochet.plan.catch); the plan then prefers e_pump near it (least pumping or
+    damping, weighted by start_weight) instead of the least e_pump. None: today's objective.
+    e_pump: plan for exactly this pump energy, J (the least peak torque at it); not with e_start.
+    table: the warm-start table (ricochet.plan.warmstart.Table) to start from; None loads the generated one when
+    it fits this robot, these margins and the planner's sources; False always runs the full multi-start search.
+    fallback=False: no full search when the table's starts give no robust plan (InfeasibleCourse instead; the
+    table's generator). Both ways are counted, not timed: the same input always gets the same plan."""
     t_start = time.perf_counter()
     robot = robot or load()
     margins = margins or Margins()
@@ -484,26 +557,142 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         raise InfeasibleCourse(f"h = {h} m is outside the plan container's range -2..2 m")
     if not -2 <= k <= 2 or not -1 <= b <= 1:
         raise InfeasibleCourse(f"swing constraint k = {k}, b = {b} outside -2..2, -1..1")
+    if e_start is not None and (isinstance(e_start, bool) or not isinstance(e_start, (int, float))
+                                or not math.isfinite(e_start) or e_start < 0):
+        raise ValueError(f"e_start = {e_start!r}: the swing energy the pump starts from must be a finite number "
+                         f">= 0 J (above hanging at rest)")
+    if not (isinstance(start_weight, (int, float)) and math.isfinite(start_weight) and start_weight >= 0):
+        raise ValueError(f"start_weight = {start_weight!r} must be a finite number >= 0")
+    if e_pump is not None:
+        if e_start is not None:
+            raise ValueError("e_pump and e_start exclude each other: a pinned pump energy has no start to prefer")
+        if isinstance(e_pump, bool) or not isinstance(e_pump, (int, float)) or not math.isfinite(e_pump):
+            raise ValueError(f"e_pump = {e_pump!r} is not a finite number")
     gap = math.hypot(d, h)
     reach = robot.l1 + robot.l2
     if gap <= reach:
         raise InfeasibleCourse(f"bar B is {gap:.2f} m away, within the robot's reach {reach:.2f} m: "
                                f"no flight is needed (or possible without hitting it)")
     prob = _Problem(robot, d, h, k, b, degree, margins)
+    if e_start is not None:
+        prob.set_start(e_start, start_weight)
+    if e_pump is not None:
+        a_rest = prob.m.pump_range(k, b)[0]
+        lo_e = float(prob.m.potential(-max(a_rest, prob.A_min), b - k * max(a_rest, prob.A_min)))
+        if not lo_e <= e_pump <= prob.e_max:
+            raise InfeasibleCourse(f"e_pump = {e_pump} J is outside {lo_e:.2f}..{prob.e_max:.2f} J (the pump "
+                                   f"amplitudes the planner uses on theta2 = {k:g} theta1 + {b:g})")
+        prob.pin_A = prob.m.pump_amplitude(e_pump, k, b)
+    stage2 = dict(rounds=stage2_rounds, backoff=stage2_backoff, n_takeoff=n_takeoff, n_flight=n_flight)
 
+    found, search = None, "full"
+    if table is None:
+        from ricochet.plan import warmstart
+        table = warmstart.load_for(robot, margins, k, b, degree, n_takeoff, n_flight)
+    if table:
+        if e_start is not None and hasattr(table, "pinned_starts"):
+            found = _pinned_search(prob, table.pinned_starts(d, h, e_start, start_weight, prob.e_max), stage2)
+        else:
+            found = _warm_search(prob, table.starts(d, h), stage2)
+        search = "table"
+    if found is None:
+        if not fallback:
+            raise InfeasibleCourse(f"no start of the table gives a robust plan at d = {d}, h = {h}")
+        found, search = _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts,
+                                     give_up_starts), "full"
+    objective, strategy, x, robust = found
+    plan = _finish(prob, x, strategy, n_takeoff, n_flight)
+    plan.robust, plan.objective, plan.e_start, plan.search = robust, float(objective), e_start, search
+    plan.plan_time_s = time.perf_counter() - t_start
+    if verify:
+        sim = leapsim.simulate(robot, plan.fields(), dt=1e-3, release="exact")
+        plan.verify = {k: sim[k] for k in ("miss_m", "caught", "release_error", "peak_torque", "within_limits")
+                       if k in sim}
+        if not sim["caught"] or not sim["within_limits"]:
+            raise InfeasibleCourse(f"the planned leap d = {d}, h = {h} does not fly in the reduced model: "
+                                   f"{sim.get('reason') or 'outside the limits'}")
+    plan.plan_time_s = time.perf_counter() - t_start
+    return plan
+
+
+def _robust_stage(prob, x1, name, stage2):
+    """Stage 2 from a point that meets the catch: the problem with the in-flight-correction rows, aimed
+    stage2['backoff'] inside them and judged on the nominal rows (prob.accept), then confirmed in the reduced
+    model (_corrects). SLSQP can stall a hair short of its own constraints (its quasi-Newton model worn out by the
+    max-type rows), so a round that ends outside is restarted from where it stopped while it keeps halving the
+    violation (issue 9: without both, d = 8, h = 0.5 flipped with 1e-9 m of input). Returns the polished x or
+    None."""
+    prob.robust, prob.backoff = True, stage2["backoff"]
+    x, prev, xa = x1, math.inf, None
+    try:
+        for _ in range(stage2["rounds"]):
+            x = prob.solve(x, maxeval=200, ftol=STAGE2_FTOL, xtol=STAGE2_FTOL, ctol=STAGE2_CTOL)
+            xa = prob.accept(x)
+            viol = max(prob.violation(x))
+            if xa is not None or viol > 0.5 * prev:
+                break
+            prev = viol
+    finally:
+        prob.backoff = 0.0
+    if xa is not None and _corrects(prob, xa, name, stage2["n_takeoff"], stage2["n_flight"]):
+        return xa
+    return None
+
+
+def _warm_search(prob, starts, stage2):
+    """Stage 2 only, from solved plans of nearby courses (the warm-start table), in the table's order; the first
+    robust plan is returned as (objective, strategy, x, True), or None (then the full search runs)."""
+    lo, hi = prob.bounds()
+    for name, x0 in starts:
+        x0 = np.clip(prob.with_slack(x0), lo, hi)
+        xa = _robust_stage(prob, x0, name, stage2)
+        if xa is not None:
+            return prob.objective(xa), name, xa, True
+    return None
+
+
+def _pinned_search(prob, candidates, stage2, tries=3):
+    """From a given swing level with the warm-start table: candidates (estimated objective, e_pump, name, x) from
+    the table's plans at fixed pump energies; the take-off is solved at each candidate's e_pump held fixed (a
+    problem as quick to solve as the no-e_start one, where moving e_pump and the shape together took SLSQP
+    ~150 evaluations), best estimate first; the first robust plan is returned with its true objective."""
+    seen = []
+    for est, e, name, x0 in candidates:
+        if len(seen) >= tries:
+            break
+        if any(abs(e - s_) < 0.05 for s_ in seen) or not (0.0 < e <= prob.e_max + 1e-9):
+            continue
+        seen.append(e)
+        prob.pin_A = prob.m.pump_amplitude(min(e, prob.e_max), prob.k, prob.b)
+        try:
+            x0 = np.asarray(x0, float).copy()
+            x0[0] = prob.pin_A
+            xa = _robust_stage(prob, np.clip(prob.with_slack(x0), *prob.bounds()), name, stage2)
+        finally:
+            prob.pin_A = None
+        if xa is not None:
+            return prob.objective(xa), name, xa, True
+    return None
+
+
+def _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts, give_up_starts):
+    """The multi-start search: seeds, stage 1 (without the correction rows) and stage 2 per start. Returns
+    (objective, strategy, x, robust) or raises InfeasibleCourse."""
+    d, h, margins, robot = prob.d, prob.h, prob.mg, prob.robot
     # starts: every seed whose release has an exact flight to bar B (ranked by peak torque and violations),
     # and seeds whose CoM parabola passes near the bar (the flight's end set at the closest approach)
     exact, near = [], []
     tfs = np.linspace(0.12, 2.5, 400)
     for name, A, th10, c in _seed_shapes(prob):
-        th, phi, dphi, _, w, _, D = prob.takeoff(A, th10, c)
-        if np.any(w[prob.iprog] <= 0) or np.any(D < 0.3):
+        with np.errstate(all="ignore"):
+            th, phi, dphi, _, w, _, D = prob.takeoff(A, th10, c)
+        if not np.all(np.isfinite(w)) or np.any(w[prob.iprog] <= 0) or np.any(D < 0.3):
             continue
         v = math.sqrt(2 * w[-1])
         rel = Release(float(th[-1]), float(phi[-1]), v, float(dphi[-1]) * v)
         cands = flight_candidates(prob.m, rel, d, h)
         for th2f, tf in cands:
-            x = np.concatenate([[A, th10], c, [th2f, tf, 1.0]])
+            x = prob.with_slack(np.concatenate([[A, th10], c, [th2f, tf, 1.0]]))
             exact.append((_score(prob, x)[0], name, x))
         if not cands:
             xc0, yc0 = prob.m.com(rel.th1, rel.th2)
@@ -512,7 +701,7 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
             j = int(np.argmin(rho))
             if rho[j] < 2.0:
                 for q in (-1.0, 1.0):
-                    x = np.concatenate([[A, th10], c, [q, tfs[j], 1.0]])
+                    x = prob.with_slack(np.concatenate([[A, th10], c, [q, tfs[j], 1.0]]))
                     near.append((_score(prob, x)[0] + rho[j], name, x))
     if not exact and not near:
         raise InfeasibleCourse(f"no seed take-off throws the CoM within reach of bar B at d = {d}, h = {h} "
@@ -538,50 +727,23 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         if ev > 1e-6 or iv > 1e-4:
             continue
         stage1.append((prob.objective(x1), name, x1))
-        # stage 2 aims inside the rows by stage2_backoff and is judged on the nominal rows (prob.accept); SLSQP
-        # can stall a hair short of its own constraints (its quasi-Newton model worn out by the max-type rows),
-        # so a round that ends outside is restarted from where it stopped while it keeps halving the violation
-        # (issue 9: without both, d = 8, h = 0.5 flipped with 1e-9 m of input)
-        prob.robust, prob.backoff = True, stage2_backoff
-        x, prev, xa = x1, math.inf, None
-        for _ in range(stage2_rounds):
-            x = prob.solve(x, maxeval=200)
-            xa = prob.accept(x)
-            viol = max(prob.violation(x))
-            if xa is not None or viol > 0.5 * prev:
-                break
-            prev = viol
-        prob.backoff = 0.0
-        if xa is not None and _corrects(prob, xa, name, n_takeoff, n_flight):
-            x = xa
+        xa = _robust_stage(prob, x1, name, stage2)
+        if xa is not None:
             found += 1
-            f = prob.objective(x)
+            f = prob.objective(xa)
             if best is None or f < best[0]:
-                best = (f, name, x)
-    robust = best is not None
-    if best is None and stage1:
+                best = (f, name, xa)
+    if best is not None:
+        return best + (True,)
+    if stage1:
         # reachable, but no start kept the correction margins: fly the least-torque reachable plan and say so
         # (plan.robust = False); the in-flight correction may still cope, the figures tell how well
-        best = min(stage1, key=lambda s_: s_[0])
-    if best is None:
-        raise InfeasibleCourse(
-            f"no take-off within the limits reaches bar B at d = {d}, h = {h}: from {len(starts)} starts the "
-            f"optimiser found no point meeting the catch with |tau| <= {margins.torque * robot.tau_max:.1f} N m, "
-            f"|theta2'| <= {prob.rate_lim:.1f} rad/s, |theta2| <= {math.degrees(prob.theta_lim):.0f} deg and "
-            f"e_pump <= {prob.e_max:.1f} J")
-    _, strategy, x = best
-    plan = _finish(prob, x, strategy, n_takeoff, n_flight)
-    plan.robust = robust
-    plan.plan_time_s = time.perf_counter() - t_start
-    if verify:
-        sim = leapsim.simulate(robot, plan.fields(), dt=1e-3, release="exact")
-        plan.verify = {k: sim[k] for k in ("miss_m", "caught", "release_error", "peak_torque", "within_limits")
-                       if k in sim}
-        if not sim["caught"] or not sim["within_limits"]:
-            raise InfeasibleCourse(f"the planned leap d = {d}, h = {h} does not fly in the reduced model: "
-                                   f"{sim.get('reason') or 'outside the limits'}")
-    plan.plan_time_s = time.perf_counter() - t_start
-    return plan
+        return min(stage1, key=lambda s_: s_[0]) + (False,)
+    raise InfeasibleCourse(
+        f"no take-off within the limits reaches bar B at d = {d}, h = {h}: from {len(starts)} starts the "
+        f"optimiser found no point meeting the catch with |tau| <= {margins.torque * robot.tau_max:.1f} N m, "
+        f"|theta2'| <= {prob.rate_lim:.1f} rad/s, |theta2| <= {math.degrees(prob.theta_lim):.0f} deg and "
+        f"e_pump <= {prob.e_max:.1f} J")
 
 
 def _corrects(prob, x, strategy, n_takeoff, n_flight):
@@ -622,7 +784,7 @@ def _finish(prob, x, strategy, n_takeoff, n_flight):
     to_m = prob.k + dextra
     _, fy, fdy = profiles.table({"tf": tf, "theta20": rel.th2, "theta2f": th2f, "dtheta20": rel.dth2}, n_flight, "c1")
     # figures
-    th, phi, dphi, ddphi, w, tau, D = prob.takeoff(A, th10, c)
+    th, phi, dphi, ddphi, w, tau, D = prob.takeoff(A, th10, c, fine=True)
     f2, fr, ftau = leapsim.flight_profile_stats(m, rel, th2f, tf, 400)
     res, th1f, H0 = leapsim.flight_end(m, rel, prob.d, prob.h, th2f, tf)
     vx, vy = m.com_velocity(*rel.as_tuple())
