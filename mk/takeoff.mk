@@ -9,7 +9,7 @@ BENCH_TARGETS += bench-takeoff
 # fit. Two processes (the table does not depend on how many).
 TAKEOFF_TABLE := $(GEN)/takeoff_table.json
 TAKEOFF_TABLE_SRC := firmware/config/robot.json tools/ricochet/params.py \
-  $(addprefix tools/ricochet/plan/,takeoff.py leapsim.py model.py profiles.py warmstart.py)
+  $(addprefix tools/ricochet/plan/,takeoff.py leapsim.py catch.py model.py profiles.py warmstart.py)
 takeoff-table: $(TAKEOFF_TABLE)
 $(TAKEOFF_TABLE): $(TAKEOFF_TABLE_SRC) $(VENV)/.ok
 	@mkdir -p $(GEN)

@@ -99,8 +99,19 @@ def test_a_plans_catch_from_its_flight_end():
     from ricochet.plan.takeoff import plan_takeoff
     p = plan_takeoff(4.0, 0.0, robot=R)
     c = catch.after_plan(R, p)
-    assert c.energy == pytest.approx(p.catch_energy, rel=1e-9)
+    assert c.energy == pytest.approx(p.catch_energy, rel=1e-9)     # the plan's own figure is this one
     assert c.tip_speed == pytest.approx(p.catch_speed, rel=1e-9)
+    # the flight end it starts from: H0 kept, theta2' = 0, gripper 2 on bar B at tf on the release's CoM parabola,
+    # and the same impact by leapsim's projection
+    th1f, th2f, w1, w2, vx, vy = catch.flight_end_state(R, p)
+    assert float(rmodel.angular_momentum(R, th2f, w1, w2)) == pytest.approx(p.H0, rel=1e-12) and w2 == 0.0
+    m = leapsim.Model(R)
+    xc0, yc0 = m.com(p.theta10, p.theta20)
+    vx0, vy0 = m.com_velocity(p.theta10, p.theta20, p.dtheta10, p.dtheta20)
+    assert (vx, vy) == pytest.approx((vx0, vy0 - R.g * p.tf), abs=1e-12)
+    tip = m.tip2(xc0 + vx0 * p.tf, yc0 + vy0 * p.tf - 0.5 * R.g * p.tf ** 2, th1f, th2f)
+    assert tip == pytest.approx((p.d, p.h), abs=1e-9)
+    assert c.energy == pytest.approx(leapsim.catch_impact(m, th1f, th2f, w1, w2, vx, vy)[0], rel=1e-9)
     # the catch takes a part of the flying robot's energy
     assert 0 < c.energy < c.energy_before
     with pytest.raises(ValueError, match="finished plan"):

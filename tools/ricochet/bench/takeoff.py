@@ -56,16 +56,22 @@ def timed(robot, d, h, e_start):
     return p, time.perf_counter() - t0, time.process_time() - c0
 
 
-def timing(robot, n=N_RANDOM, seed=SEED):
-    """Random courses of the range, each planned without e_start and with the energy the previous course's plan
-    leaves on its bar B (the first course starts from the last one's)."""
+def courses_and_levels(robot, n=N_RANDOM, seed=SEED):
+    """Random courses of the range, each planned without e_start, and the swing level each one's pump starts
+    from in a chain of them: what the previous course's catch leaves by the firmware's landing rule
+    (catch.pump_start_level; the first course starts from the last one's)."""
     rng = np.random.default_rng(seed)
     courses = [(float(d), float(h)) for d, h in zip(rng.uniform(2.5, 8.0, n), rng.uniform(-0.5, 0.5, n))]
     plain = [timed(robot, d, h, None) for d, h in courses]
-    left = [catch.after_plan(robot, p).energy if p else 0.0 for p, _, _ in plain]
-    started = [timed(robot, d, h, left[i - 1]) for i, (d, h) in enumerate(courses)]
+    left = [catch.pump_start_level(robot, catch.after_plan(robot, p)) if p else 0.0 for p, _, _ in plain]
+    return courses, plain, left[-1:] + left[:-1]
+
+
+def timing(robot, courses, plain, es):
+    """Planning time per call without and with e_start (the chain's levels es)."""
+    n = len(courses)
+    started = [timed(robot, d, h, e) for (d, h), e in zip(courses, es)]
     out = {}
-    es = left[-1:] + left[:-1]   # the level each course's pump starts from
     for name, runs in (("without e_start", plain), ("with e_start", started)):
         ok = [p for p, _, _ in runs if p is not None]
         out[name] = {"n": n, "planned": len(ok), "robust": sum(p.robust for p in ok),
@@ -79,13 +85,41 @@ def timing(robot, n=N_RANDOM, seed=SEED):
     return out
 
 
+WEIGHTS = (0.2, 0.5, 1.0, 2.0)
+
+
+def weights(robot, courses, plain, es, n=16):
+    """The start weight's trade: per weight, over the first n courses from their chain levels, the peak torque
+    against the plan without e_start, |e_pump - e_start|, robust plans and CPU time."""
+    out = []
+    for w in WEIGHTS:
+        rows = []
+        for (d, h), e, (p0, _, _) in list(zip(courses, es, plain))[:n]:
+            c0 = time.process_time()
+            try:
+                p = plan_takeoff(d, h, robot=robot, e_start=e, start_weight=w)
+            except InfeasibleCourse:
+                continue
+            c = time.process_time() - c0
+            pk = lambda q: max(q.peak_torque_takeoff, q.peak_torque_flight)
+            rows.append((pk(p) - pk(p0), abs(p.e_pump - e), abs(p0.e_pump - e), p.robust, c))
+        out.append({"weight": w, "n": len(rows), "robust": sum(r[3] for r in rows),
+                    "rise_median": statistics.median(r[0] for r in rows), "rise_max": max(r[0] for r in rows),
+                    "pump_median": statistics.median(r[1] for r in rows), "pump_mean": statistics.mean(r[1] for r in rows),
+                    "pump_none_median": statistics.median(r[2] for r in rows),
+                    "cpu_median": statistics.median(r[4] for r in rows)})
+    return out
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0])
     robot = load()
     rows = [row(robot, d, h) for d, h in GRID]
     ok = [r for r in rows if "error" not in r]
-    tm = timing(robot)
+    courses, plain, es = courses_and_levels(robot)
+    tm = timing(robot, courses, plain, es)
+    wt = weights(robot, courses, plain, es)
     lines = [
         "## Take-off planner: reachable leaps across the range",
         "",
@@ -98,9 +132,10 @@ def main(argv=None):
         f"max {max(r['plan_time_s'] for r in rows):.2f} s (one core, shared machine).",
         "",
         f"Planning time per `plan_takeoff` call over {N_RANDOM} random courses (`numpy.random.default_rng({SEED})`, "
-        "d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m), without e_start and with e_start = the energy the previous course's "
-        "plan leaves on its bar B (`ricochet.plan.catch.after_plan`); 'pump' is |e_pump - that level| in both rows "
-        "(the pumping or damping the plan asks for):",
+        "d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m), without e_start and with e_start = the level the previous course's "
+        "catch leaves for the next pump (`catch.pump_start_level` of `catch.after_plan`: the impact's energy, or "
+        "0.9 e_wrap when the landing law has to take it down); 'pump' is |e_pump - that level| in both rows (the "
+        "pumping or damping the plan asks for):",
         "",
         "| e_start | planned | robust | from the table | wall median / max s | CPU median / max s | peak tau median N m |"
         " pump median J |",
@@ -108,6 +143,16 @@ def main(argv=None):
     ] + [f"| {k} | {v['planned']}/{v['n']} | {v['robust']} | {v['from_table']} | {v['wall_median_s']:.3f} / "
          f"{v['wall_max_s']:.2f} | {v['cpu_median_s']:.3f} / {v['cpu_max_s']:.2f} | {v['peak_torque_median']:.1f} |"
          f" {v['pump_median_J']:.1f} |" for k, v in tm.items()] + [
+        "",
+        "The start weight (`plan_takeoff(start_weight=...)`, default 0.5) over the first 16 of those courses: peak "
+        "torque against the plan without e_start (rise), |e_pump - e_start| with it (pump) and without it:",
+        "",
+        "| weight | robust | peak tau rise median / max N m | pump median / mean J | without e_start median J |"
+        " CPU median s |",
+        "|---|---|---|---|---|---|",
+    ] + [f"| {r['weight']} | {r['robust']}/{r['n']} | {r['rise_median']:.2f} / {r['rise_max']:.2f} | "
+         f"{r['pump_median']:.2f} / {r['pump_mean']:.2f} | {r['pump_none_median']:.2f} | {r['cpu_median']:.3f} |"
+         for r in wt] + [
         "",
         "Per gap of the grid:",
         "",
@@ -129,7 +174,7 @@ def main(argv=None):
             f"{'' if r['robust'] else ' (not robust)'} |")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"grid": rows, "timing": tm}, indent=1))
+    out.with_suffix(".json").write_text(json.dumps({"grid": rows, "timing": tm, "weights": wt}, indent=1))
     print(f"wrote {out}")
     return 0 if len(ok) == len(rows) else 1
 

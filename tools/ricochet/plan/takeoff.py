@@ -26,7 +26,7 @@ from math import comb
 import nlopt
 import numpy as np
 
-from ricochet.plan import leapsim, profiles
+from ricochet.plan import catch, leapsim, profiles
 from ricochet.plan.leapsim import Model, Release
 from ricochet.params import load
 
@@ -37,7 +37,7 @@ class InfeasibleCourse(ValueError):
 
 # With a given start level e_start the objective is z + START_WEIGHT |e_pump - e_start| / e_top (docs/takeoff.md,
 # 'From a given swing'): one e_top of pumping is worth START_WEIGHT of tau_max in peak torque
-START_WEIGHT = 1.0
+START_WEIGHT = 0.5
 # stage 2's stopping rule: SLSQP stops once its iterate is feasible to these (catch rows x 10 in m, other rows
 # scaled to O(1)) and f settles to STAGE2_FTOL. Stage 2 aims 2 % inside every row and the verdict polishes the
 # catch by Newton and judges the nominal rows to 1e-4, so tighter stops only add iterations: (1e-10, 1e-8) took
@@ -808,7 +808,8 @@ def _finish(prob, x, strategy, n_takeoff, n_flight):
         takeoff_time_s=float(leapsim.takeoff_time(th, w)[-1]),
         body_turns=_turns(th10, th1f),
         strategy=strategy, catch_speed=math.hypot(vtx, vty),
-        catch_energy=leapsim.catch_impact(m, th1f, th2f, float(dth1f), 0.0, vxf, vyf)[0], plan_time_s=0.0)
+        catch_energy=catch.impact(robot, float(th1f), float(th2f), float(dth1f), 0.0, vxf, vyf).energy,
+        plan_time_s=0.0)
 
 
 def _turns(th10, th1f):

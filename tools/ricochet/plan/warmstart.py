@@ -42,7 +42,7 @@ GRID_H = (-0.5, -0.25, 0.0, 0.25, 0.5)
 # is the planner's cap on e_pump): the front of peak torque against pump energy that a start level chooses from
 LEVELS = (None, 0.95, 0.8, 0.65, 0.5, 0.35)
 # what the solutions depend on besides the robot and the call's arguments
-SOURCES = ("takeoff.py", "leapsim.py", "model.py", "profiles.py", "warmstart.py", "../params.py")
+SOURCES = ("takeoff.py", "leapsim.py", "catch.py", "model.py", "profiles.py", "warmstart.py", "../params.py")
 VERSION = 3
 
 
