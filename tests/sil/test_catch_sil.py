@@ -53,3 +53,26 @@ def test_the_predicted_swing_after_the_catch_is_the_sils(d, h, sil_bin, tmp_path
     assert abs(post[2] - ci.dtheta1) < 1.0 and abs(post[3] - ci.dtheta2) < 1.0
     # the summary's figure is the first second's peak, which the impact's own ticks are part of
     assert leap["energy_after_catch"] >= e_sil - 0.05
+
+
+def test_a_course_planned_leap_by_leap_from_each_catch_flies(sil_bin, tmp_path):
+    # the continuous ricochet: three leaps, each after the first planned from the swing level the previous plan's
+    # catch leaves (catch.pump_start_level of catch.after_plan), flown as one course through the firmware
+    from ricochet.plan.takeoff import encode_container, plan_takeoff
+    gaps = [(4.3, 0.2), (6.1, -0.3), (3.2, 0.4)]
+    bars = [(0.0, 0.0)]
+    for d, h in gaps:
+        bars.append((bars[-1][0] + d, bars[-1][1] + h))
+    e, files = None, []
+    for i, (d, h) in enumerate(gaps):
+        p = plan_takeoff(d, h, robot=R, e_start=e)
+        assert p.robust and (e is None or p.e_start == e)
+        f = tmp_path / f"leap{i}.bin"
+        f.write_bytes(encode_container(p.fields(), plan_id=i + 1))
+        files.append(f)
+        e = catch.pump_start_level(R, catch.after_plan(R, p))
+    r = sil.run(plans=files, course=sil.Course("chain", bars), settle=3.0, duration=200.0)
+    s = r.summary
+    assert s["leaps_attempted"] == 3 and s["leaps_caught"] == 3, s["leaps"]
+    for leap in s["leaps"]:
+        assert leap["caught"] and leap["stable"] and leap["miss_mm"] <= 20.0, leap
