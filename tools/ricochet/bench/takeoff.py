@@ -1,6 +1,8 @@
 """`make bench` section for the take-off planner: plans every course of the acceptance grid, flies each in the
 reduced model, and writes a markdown table (per gap: strategy, peak torque, pump energy, release state, flight,
-planning time, misses) to the file given, plus the same rows as JSON next to it."""
+planning time, misses) to the file given, plus the same rows as JSON next to it; then the planning time over
+random courses of the range, each planned without and with a start level e_start (the energy the previous
+random course's catch leaves, ricochet.plan.catch), wall and CPU time (time.process_time) per call."""
 import json
 import math
 import statistics
@@ -8,11 +10,14 @@ import sys
 import time
 from pathlib import Path
 
-from ricochet.plan import leapsim
+import numpy as np
+
+from ricochet.plan import catch, leapsim
 from ricochet.params import load
 from ricochet.plan.takeoff import InfeasibleCourse, plan_takeoff
 
 GRID = [(d, h) for d in (2.5, 3, 4, 5, 6, 7, 8) for h in (-0.5, 0.0, 0.5)]
+N_RANDOM, SEED = 40, 13   # the timing courses: d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m
 CMD = "make bench-takeoff  (.venv/bin/python -m ricochet.bench.takeoff build/bench/takeoff.md)"
 
 
@@ -22,6 +27,11 @@ def row(robot, d, h):
         p = plan_takeoff(d, h, robot=robot)
     except InfeasibleCourse as e:
         return {"d": d, "h": h, "error": str(e), "plan_time_s": time.perf_counter() - t0}
+    return figures(robot, p)
+
+
+def figures(robot, p):
+    d, h = p.d, p.h
     f = p.fields()
     tick = leapsim.simulate(robot, f, release="tick")
     corr = leapsim.simulate(robot, dict(f, e_pump=f["e_pump"] - 0.15), release="tick", correct=True)
@@ -31,9 +41,74 @@ def row(robot, d, h):
             "release": [p.theta10, p.theta20, p.dtheta10, p.dtheta20], "v0": p.v0, "beta0_deg": math.degrees(p.beta0),
             "tf": p.tf, "takeoff_time_s": p.takeoff_time_s, "catch_speed": p.catch_speed,
             "catch_energy": p.catch_energy, "robust": p.robust,
-            "plan_time_s": p.plan_time_s, "miss_mm": p.verify["miss_m"] * 1e3,
+            "plan_time_s": p.plan_time_s, "search": p.search, "miss_mm": p.verify["miss_m"] * 1e3,
             "miss_tick_open_mm": tick["miss_m"] * 1e3,
             "miss_tick_corrected_mm": corr["miss_m"] * 1e3, "corrected_within_limits": corr.get("within_limits")}
+
+
+def timed(robot, d, h, e_start):
+    """One plan_takeoff call: (plan or None, wall s, CPU s)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        p = plan_takeoff(d, h, robot=robot, e_start=e_start)
+    except InfeasibleCourse:
+        p = None
+    return p, time.perf_counter() - t0, time.process_time() - c0
+
+
+def courses_and_levels(robot, n=N_RANDOM, seed=SEED):
+    """Random courses of the range, each planned without e_start, and the swing level each one's pump starts
+    from in a chain of them: what the previous course's catch leaves by the firmware's landing rule
+    (catch.pump_start_level; the first course starts from the last one's)."""
+    rng = np.random.default_rng(seed)
+    courses = [(float(d), float(h)) for d, h in zip(rng.uniform(2.5, 8.0, n), rng.uniform(-0.5, 0.5, n))]
+    plain = [timed(robot, d, h, None) for d, h in courses]
+    left = [catch.pump_start_level(robot, catch.after_plan(robot, p)) if p else 0.0 for p, _, _ in plain]
+    return courses, plain, left[-1:] + left[:-1]
+
+
+def timing(robot, courses, plain, es):
+    """Planning time per call without and with e_start (the chain's levels es)."""
+    n = len(courses)
+    started = [timed(robot, d, h, e) for (d, h), e in zip(courses, es)]
+    out = {}
+    for name, runs in (("without e_start", plain), ("with e_start", started)):
+        ok = [p for p, _, _ in runs if p is not None]
+        out[name] = {"n": n, "planned": len(ok), "robust": sum(p.robust for p in ok),
+                     "from_table": sum(p.search == "table" for p in ok),
+                     "wall_median_s": statistics.median(w for _, w, _ in runs), "wall_max_s": max(w for _, w, _ in runs),
+                     "cpu_median_s": statistics.median(c for _, _, c in runs), "cpu_max_s": max(c for _, _, c in runs),
+                     "peak_torque_median": statistics.median(max(p.peak_torque_takeoff, p.peak_torque_flight)
+                                                             for p in ok),
+                     "pump_median_J": statistics.median(abs(p.e_pump - e) for p, e in zip((r[0] for r in runs), es)
+                                                        if p is not None)}
+    return out
+
+
+WEIGHTS = (0.2, 0.5, 1.0, 2.0)
+
+
+def weights(robot, courses, plain, es, n=16):
+    """The start weight's trade: per weight, over the first n courses from their chain levels, the peak torque
+    against the plan without e_start, |e_pump - e_start|, robust plans and CPU time."""
+    out = []
+    for w in WEIGHTS:
+        rows = []
+        for (d, h), e, (p0, _, _) in list(zip(courses, es, plain))[:n]:
+            c0 = time.process_time()
+            try:
+                p = plan_takeoff(d, h, robot=robot, e_start=e, start_weight=w)
+            except InfeasibleCourse:
+                continue
+            c = time.process_time() - c0
+            pk = lambda q: max(q.peak_torque_takeoff, q.peak_torque_flight)
+            rows.append((pk(p) - pk(p0), abs(p.e_pump - e), abs(p0.e_pump - e), p.robust, c))
+        out.append({"weight": w, "n": len(rows), "robust": sum(r[3] for r in rows),
+                    "rise_median": statistics.median(r[0] for r in rows), "rise_max": max(r[0] for r in rows),
+                    "pump_median": statistics.median(r[1] for r in rows), "pump_mean": statistics.mean(r[1] for r in rows),
+                    "pump_none_median": statistics.median(r[2] for r in rows),
+                    "cpu_median": statistics.median(r[4] for r in rows)})
+    return out
 
 
 def main(argv=None):
@@ -42,6 +117,9 @@ def main(argv=None):
     robot = load()
     rows = [row(robot, d, h) for d, h in GRID]
     ok = [r for r in rows if "error" not in r]
+    courses, plain, es = courses_and_levels(robot)
+    tm = timing(robot, courses, plain, es)
+    wt = weights(robot, courses, plain, es)
     lines = [
         "## Take-off planner: reachable leaps across the range",
         "",
@@ -52,6 +130,31 @@ def main(argv=None):
         "",
         f"Planned {len(ok)}/{len(rows)}; planning time median {statistics.median(r['plan_time_s'] for r in rows):.2f} s, "
         f"max {max(r['plan_time_s'] for r in rows):.2f} s (one core, shared machine).",
+        "",
+        f"Planning time per `plan_takeoff` call over {N_RANDOM} random courses (`numpy.random.default_rng({SEED})`, "
+        "d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m), without e_start and with e_start = the level the previous course's "
+        "catch leaves for the next pump (`catch.pump_start_level` of `catch.after_plan`: the impact's energy, or "
+        "0.9 e_wrap when the landing law has to take it down); 'pump' is |e_pump - that level| in both rows (the "
+        "pumping or damping the plan asks for):",
+        "",
+        "| e_start | planned | robust | from the table | wall median / max s | CPU median / max s | peak tau median N m |"
+        " pump median J |",
+        "|---|---|---|---|---|---|---|---|",
+    ] + [f"| {k} | {v['planned']}/{v['n']} | {v['robust']} | {v['from_table']} | {v['wall_median_s']:.3f} / "
+         f"{v['wall_max_s']:.2f} | {v['cpu_median_s']:.3f} / {v['cpu_max_s']:.2f} | {v['peak_torque_median']:.1f} |"
+         f" {v['pump_median_J']:.1f} |" for k, v in tm.items()] + [
+        "",
+        "The start weight (`plan_takeoff(start_weight=...)`, default 0.5) over the first 16 of those courses: peak "
+        "torque against the plan without e_start (rise), |e_pump - e_start| with it (pump) and without it:",
+        "",
+        "| weight | robust | peak tau rise median / max N m | pump median / mean J | without e_start median J |"
+        " CPU median s |",
+        "|---|---|---|---|---|---|",
+    ] + [f"| {r['weight']} | {r['robust']}/{r['n']} | {r['rise_median']:.2f} / {r['rise_max']:.2f} | "
+         f"{r['pump_median']:.2f} / {r['pump_mean']:.2f} | {r['pump_none_median']:.2f} | {r['cpu_median']:.3f} |"
+         for r in wt] + [
+        "",
+        "Per gap of the grid:",
         "",
         "| d m | h m | strategy | turns | peak tau take-off / flight N m | max rate rad/s | e_pump J |"
         " release theta1, theta2, rates | v0 m/s, beta0 deg | tf s | catch m/s, J on B | plan s | miss mm | tick mm |"
@@ -71,7 +174,7 @@ def main(argv=None):
             f"{'' if r['robust'] else ' (not robust)'} |")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    out.with_suffix(".json").write_text(json.dumps({"grid": rows, "timing": tm, "weights": wt}, indent=1))
     print(f"wrote {out}")
     return 0 if len(ok) == len(rows) else 1
 
