@@ -63,20 +63,25 @@ def add_arguments(p):
                    f"leap is armed, s of robot time (default {DEFAULT_DWELL:g}: armed at the catch)")
     p.add_argument("--settle", type=float, default=3.0, help="swing watched after the last catch, s (default 3)")
     sil.add_plant_arguments(p)
-    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="planner processes (default 2)")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="planner processes with --no-chain (default 2)")
+    p.add_argument("--no-chain", action="store_true",
+                   help="plan each leap alone, not from the swing the previous catch leaves")
     p.add_argument("--no-animation", action="store_true", help="skip the animated GIF")
     p.add_argument("--quiet", action="store_true", help="no progress display, only the result")
 
 
 # ---------------------------------------------------------------------------------------------------- planning
 def _plan_one(job):
-    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds)."""
-    i, d, h = job
+    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds). job = (index,
+    d, h) or (index, d, h, e_start): the swing level the leap's pump starts from."""
+    i, d, h = job[:3]
+    e_start = job[3] if len(job) > 3 else None
     from ricochet.params import load
     from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
     t0 = time.perf_counter()
     try:
-        plan = plan_takeoff(d, h, robot=load())
+        plan = plan_takeoff(d, h, robot=load(), e_start=e_start)
     except (InfeasibleCourse, ValueError) as e:
         return i, None, None, str(e), time.perf_counter() - t0
     return i, plan.to_json(), encode_container(plan.fields(), plan_id=PLAN_ID_BASE + i + 1), None, \
@@ -105,12 +110,28 @@ def _results(gaps, jobs):
         yield _plan_one(j)
 
 
-def plan_course(course, jobs, say):
+def _chained(gaps):
+    """The leaps planned one after the other, each from the swing the previous catch leaves (the landing swing is
+    the next take-off): leap 1 from rest, leap i + 1 from ricochet.plan.catch's prediction of leap i's impact."""
+    from ricochet.params import load
+    from ricochet.plan import catch
+    robot, e_start = load(), 0.0
+    for i, (d, h) in enumerate(gaps):
+        res = _plan_one((i, d, h, e_start))
+        yield res
+        if res[1] is None:
+            return
+        e_start = catch.pump_start_level(robot, catch.after_plan(robot, res[1]))
+
+
+def plan_course(course, jobs, say, chain=True):
     """Plans the leaps in order of need; returns (plans, blobs, failure): the plans of the leaps before the first
-    that cannot be planned, and failure = (index, reason) for that one (None when all were planned)."""
+    that cannot be planned, and failure = (index, reason) for that one (None when all were planned). chain: each
+    leap planned for the swing level the previous one leaves (plan_takeoff's e_start), in order; else each alone
+    (in parallel over `jobs` processes)."""
     gaps = course.gaps()
     plans, blobs, failure = [], [], None
-    results = _results(gaps, jobs)
+    results = _chained(gaps) if chain else _results(gaps, jobs)
     for i, plan, blob, reason, dt in results:
         d, h = gaps[i]
         if plan is None:
@@ -118,7 +139,8 @@ def plan_course(course, jobs, say):
             failure = (i, reason)
             results.close()   # the later leaps are not needed: the robot stops before this one
             break
-        say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): {plan['strategy']} take-off, pump to "
+        start = f" from {plan['e_start']:.1f} J" if plan.get("e_start") is not None else ""
+        say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): {plan['strategy']} take-off, pump{start} to "
             f"{plan['e_pump']:.1f} J, flight {plan['tf']:.3f} s, peak {plan['peak_torque']:.1f} N m ({dt:.1f} s)")
         plans.append(plan)
         blobs.append(blob)
@@ -397,7 +419,7 @@ def run(args):
     say(f"course {course.name}: {len(gaps)} leaps over {len(course.bars)} bars")
     say("planning:")
     t0 = time.monotonic()
-    plans, blobs, plan_failure = plan_course(course, args.jobs, say)
+    plans, blobs, plan_failure = plan_course(course, args.jobs, say, chain=not args.no_chain)
     plan_s = time.monotonic() - t0
     n_fly = len(blobs)
     # the containers as sent, to replay the run offline: ricochet-sil --course DIR/course.json --plan DIR/plans/...
