@@ -4,6 +4,7 @@ cantools and can-isotp on the other side. Also send-plan and monitor as a user r
 import json
 import os
 import re
+import signal
 import socket
 import struct
 import subprocess
@@ -323,9 +324,12 @@ def test_python_can_logger_watches_the_same_bus(node, tmp_path):
     """python-can's own command line logger as one more client, next to a commander."""
     spec, port = node
     log = tmp_path / "can_logger.asc"
+    # SIGINT back to its default in the logger: a shell without job control starts background jobs with it
+    # ignored, and Python then never raises KeyboardInterrupt (the logger would not stop on it)
     lg = subprocess.Popen([sys.executable, "-m", "can.logger", "-i", "socketcand", "-c", "can0", "--bus-kwargs",
                            "host=127.0.0.1", f"port={port}", "-f", str(log)], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True)
+                          stderr=subprocess.PIPE, text=True,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(2.0)
     bus = open_bus(spec)
     try:
