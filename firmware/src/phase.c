@@ -357,7 +357,10 @@ static void identify(rc_behaviour_t *b)
         const float d = fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f);
         off = d > off ? d : off;
     }
-    if (!b->id_apply || off < ID_APPLY_MIN)
+    /* flown only from the first bar's pump from rest (the longest and cleanest excitation): the estimates from
+     * later bars, after a catch, came out up to 1 % off with a 0.1 % standard error on the nominal robot (not
+     * yet understood), so they are reported, not flown */
+    if (!b->id_apply || b->leaps_done > 0 || off < ID_APPLY_MIN)
         return;
     rc_model_t m, sw;
     if (!rc_ident_robot(&b->id_est, &b->model[b->holding], &m, &sw))
