@@ -121,7 +121,7 @@ static bool finite_plan(const rc_plan_t *p)
     return true;
 }
 
-static bool plan_check(const rc_behaviour_t *b, const rc_plan_t *p, float *barrier_out)
+static bool plan_check(rc_behaviour_t *b, const rc_plan_t *p, float *barrier_out)
 {
     if (p == NULL || p->plan_id == 0u)
         return false;
@@ -135,7 +135,14 @@ static bool plan_check(const rc_behaviour_t *b, const rc_plan_t *p, float *barri
     if (!(p->k > -1.0f && p->k < 2.0f) || !(p->b > -1.0f && p->b < 1.0f))
         return false;
     /* the pump's target must lie below going over the bar on this constraint */
-    const float barrier = rc_swing_barrier(&b->model[b->holding], p->k, p->b);
+    if (!(b->bar_ok && b->bar_hold == b->holding && b->bar_k == p->k && b->bar_b == p->b)) {
+        b->bar_val = rc_swing_barrier(&b->model[b->holding], p->k, p->b);
+        b->bar_k = p->k;
+        b->bar_b = p->b;
+        b->bar_hold = b->holding;
+        b->bar_ok = true;
+    }
+    const float barrier = b->bar_val;
     if (barrier_out)
         *barrier_out = barrier;
     if (!(p->e_pump > 0.0f && p->e_pump <= E_CAP_FRAC * barrier))
@@ -143,7 +150,7 @@ static bool plan_check(const rc_behaviour_t *b, const rc_plan_t *p, float *barri
     return true;
 }
 
-bool rc_phase_plan_ok(const rc_behaviour_t *b, const rc_plan_t *p)
+bool rc_phase_plan_ok(rc_behaviour_t *b, const rc_plan_t *p)
 {
     return plan_check(b, p, NULL);
 }
@@ -368,6 +375,7 @@ static void identify(rc_behaviour_t *b)
     b->model[b->holding] = m;
     b->model[1 - b->holding] = sw;
     b->id_applied = true;
+    b->bar_ok = false; /* a new model: a new barrier */
     b->energy = rc_model_energy(&b->model[b->holding], &b->js);
 }
 

@@ -33,6 +33,11 @@ typedef struct {
     rc_ident_t ident;
     rc_ident_est_t id_est;
     bool id_applied;
+    /* the last over-the-bar energy computed for a plan's constraint (the endpoint and the phase machine both
+     * check a newly armed plan in the same tick: one barrier scan, not two, keeps that tick within budget) */
+    float bar_k, bar_b, bar_val;
+    int bar_hold;
+    bool bar_ok;
     bool id_apply;            /* a trusted estimate may replace the models (rc_config_t.id_apply) */
     float t_id;               /* last solve */
     float fric_cv, fric_cc;   /* shoulder friction compensated: N m s/rad, N m */
@@ -92,6 +97,6 @@ bool rc_phase_can_load(const rc_behaviour_t *b);  /* a plan may be stored now (n
 void rc_phase_abort(rc_behaviour_t *b);           /* back to a safe swing or hang */
 
 /* Whether the behaviour can fly this plan (beyond the store's range checks); reason in docs/phases.md. */
-bool rc_phase_plan_ok(const rc_behaviour_t *b, const rc_plan_t *plan);
+bool rc_phase_plan_ok(rc_behaviour_t *b, const rc_plan_t *plan);
 
 #endif
