@@ -7,8 +7,9 @@
 #define JUMP_RATE 3.0f  /* rad/s: likewise for a rate (a 14-bit encoder differenced at 1 kHz: < 0.4 rad/s) */
 
 /* Gains at their largest (clean sensors: the sample is nearly the state) and the noise levels at which they
- * halve: each channel keeps a running mean of its squared innovations and scales its gains by
- * 1 / (1 + mean / level), a steady-state Kalman gain's shape without the matrices. Clean samples (exact rates,
+ * halve: each channel keeps a running estimate of its sensor's noise variance (from the innovations' tick-to-tick
+ * changes, rc_est_step) and scales its gains by 1 / (1 + variance / level), a steady-state Kalman gain's shape
+ * without the matrices. Clean samples (exact rates,
  * a model a little off) keep the estimate on the sample; 2 mrad / 0.05 rad/s of IMU noise or a differenced
  * 14-bit encoder turn the gains down to a few per cent, where the model's prediction carries the state. */
 static const rc_obs_chan_t DEFAULTS[2] = {

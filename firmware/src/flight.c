@@ -189,6 +189,33 @@ rc_vec2_t rc_flight_predict(const rc_flight_t *f, const rc_model_t *m, const rc_
  * offset from gripper 1 is (P e1 + Q e12) u: its scale against the model's is u M. */
 #define SCALE_RANGE 0.02f   /* a scale this far from 1 is not believed (the total mass is weighed) */
 #define SCALE_SE_MAX 0.001f /* largest standard error of a scale that is used */
+/* Gaussian elimination of a 3 x 3 system with its right-hand side in column 3, in place (the upper triangle
+ * stays in A); false on a pivot that is not positive (both systems here are positive definite). */
+static bool eliminate3(float A[3][4])
+{
+    for (int c = 0; c < 3; c++) {
+        const float piv = A[c][c];
+        if (!(piv > 0.0f))
+            return false;
+        for (int r = c + 1; r < 3; r++) {
+            const float fac = A[r][c] / piv;
+            for (int k = c; k < 4; k++)
+                A[r][k] -= fac * A[c][k];
+        }
+    }
+    return true;
+}
+
+static void back3(float A[3][4], float x[3])
+{
+    for (int r = 2; r >= 0; r--) {
+        float acc = A[r][3];
+        for (int k = r + 1; k < 3; k++)
+            acc -= A[r][k] * x[k];
+        x[r] = acc / A[r][r];
+    }
+}
+
 static float scale_of(const rc_model_t *m, float b1, float g1)
 {
     const float A = m->hang.A, C = m->hang.C, P = m->P, Q = m->Q, S = P * P + Q * Q;
@@ -262,19 +289,11 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
     float A[3][4] = {{N[0], N[1], N[3], f->fitr[0]},
                      {N[1], N[2] + wb, N[4], f->fitr[1] + wb * b0},
                      {N[3], N[4], N[5] + wg, f->fitr[2] + wg * g0}};
-    for (int col = 0; col < 3; col++) {
-        const float piv = A[col][col];
-        if (!(piv > 0.0f))
-            return;
-        for (int r = col + 1; r < 3; r++) {
-            const float fac = A[r][col] / piv;
-            for (int k = col; k < 4; k++)
-                A[r][k] -= fac * A[col][k];
-        }
-    }
-    const float p2 = A[2][3] / A[2][2];
-    const float p1 = (A[1][3] - A[1][2] * p2) / A[1][1];
-    const float p0 = (A[0][3] - A[0][1] * p1 - A[0][2] * p2) / A[0][0];
+    if (!eliminate3(A))
+        return;
+    float p[3];
+    back3(A, p);
+    const float p0 = p[0], p1 = p[1], p2 = p[2];
     if (fabsf(p1 / b0 - 1.0f) > FIT_RANGE || fabsf(p2 / g0 - 1.0f) > FIT_RANGE)
         return;
     /* the ratios' variances: once h is eliminated, [[u11, u12], [u12, u22 + u12^2 / u11]] (from the
@@ -294,10 +313,9 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
                           float t)
 {
     /* H is conserved in flight: average its measurements against sensor noise (until the fit takes over) */
-    const float Hm = rc_fly_momentum(&f->k, s);
     f->nH++;
     if (!f->fitted)
-        f->H += (Hm - f->H) / (float)f->nH;
+        f->H += (rc_fly_momentum(&f->k, s) - f->H) / (float)f->nH;
     if (f->nH % 16u == 0u) {
         /* The release rates fix the parabola but were estimated once; H, averaged over the flight so far,
          * measures one combination of them, H = J11 theta1' + J12 theta2' at release. Fuse the two by their
@@ -395,23 +413,10 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
         }
         A[0][0] = 1.0f; A[0][1] = 0.0f; A[0][2] = 0.0f; A[0][3] = dT;
     }
-    for (int c = 0; c < 3; c++) {
-        const float piv = A[c][c];
-        if (!(piv > 0.0f))
-            return;
-        for (int r = c + 1; r < 3; r++) {
-            const float fac = A[r][c] / piv;
-            for (int k = c; k < 4; k++)
-                A[r][k] -= fac * A[c][k];
-        }
-    }
+    if (!eliminate3(A))
+        return;
     float x[3];
-    for (int r = 2; r >= 0; r--) {
-        float acc = A[r][3];
-        for (int k = r + 1; k < 3; k++)
-            acc -= A[r][k] * x[k];
-        x[r] = acc / A[r][r];
-    }
+    back3(A, x);
     /* limit the step as a whole (clamping components one by one would turn it off the descent direction) */
     static const float XMAX[3] = {STEP_MAX, DSTEP_MAX, DSTEP_MAX};
     float scale = 1.0f;
@@ -430,7 +435,7 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
     if (bpn < -DF_MAX) bpn = -DF_MAX;
     const rc_vec2_t e = rc_flight_predict(f, m, tab, s, t, Tn, dfn, bpn);
     const float miss = sqrtf(e.x * e.x + e.y * e.y);
-    /* the step onto the grid is taken even if the miss it predicts is a little larger: T is no longer free */
+    /* the step onto the grid is taken even if the miss it predicts is a little larger: T is fixed now */
     if (miss < f->pred_miss || (dT != 0.0f && Tn == snap_T(f, Tn))) {
         f->T = Tn; f->df = dfn; f->bp = bpn;
         f->e0 = e;

@@ -55,10 +55,10 @@ void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
         const float d2 = s->th2 - id->th2_prev;
         id->in[0] += d2 * d2 / dt;
         id->in[1] += fabsf(d2);
-        id->in[2] += 0.5f * (id->w_prev[0] * id->w_prev[0] + w1 * w1) * dt;
+        id->in[2] += 0.5f * (id->w1_prev * id->w1_prev + w1 * w1) * dt;
         id->in[3] += tau * d2;
     }
-    id->w_prev[0] = w1;
+    id->w1_prev = w1;
     id->th2_prev = s->th2;
     if (ph >= RC_ID_AVG)
         return;

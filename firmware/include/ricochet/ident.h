@@ -29,7 +29,7 @@ typedef struct {
     float blk[4], prev[4];
     bool have_prev;
     float in[4], done[4];                     /* int w2^2, int |w2|, int w1^2, work: running and complete */
-    float w_prev[1];                          /* link 1's rate at the previous tick (its trapezoid) */
+    float w1_prev;                            /* link 1's rate at the previous tick (its trapezoid) */
     float th2_prev;                           /* the shoulder's angle at the previous tick (the increments) */
     long ticks;
     int rows;

@@ -296,6 +296,15 @@ def takeoff_time(th, w):
 
 
 # ---- the firmware's view of the plan tables ----
+def _hermite_segment(t, y0, y1, m0, m1, hstep):
+    """The cubic Hermite segment at t in [0, 1] (floats or arrays alike): value, first and second derivative."""
+    t2, t3 = t * t, t * t * t
+    v = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * m1
+    dv = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * m1) / hstep
+    ddv = ((12 * t - 6) * y0 + (6 * t - 4) * m0 + (-12 * t + 6) * y1 + (6 * t - 2) * m1) / hstep ** 2
+    return v, dv, ddv
+
+
 def hermite(x0, x1, y, m, x):
     """Cubic Hermite interpolation of values y and slopes m on the uniform grid x0..x1 (len(y) nodes).
     Returns value, first and second derivative; beyond the ends the end segments extend."""
@@ -303,13 +312,7 @@ def hermite(x0, x1, y, m, x):
     hstep = (x1 - x0) / (n - 1)
     u = (x - x0) / hstep
     i = min(max(int(math.floor(u)), 0), n - 2)
-    t = u - i
-    y0, y1, m0, m1 = y[i], y[i + 1], m[i] * hstep, m[i + 1] * hstep
-    t2, t3 = t * t, t * t * t
-    v = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * m1
-    dv = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * m1) / hstep
-    ddv = ((12 * t - 6) * y0 + (6 * t - 4) * m0 + (-12 * t + 6) * y1 + (6 * t - 2) * m1) / hstep ** 2
-    return v, dv, ddv
+    return _hermite_segment(u - i, y[i], y[i + 1], m[i] * hstep, m[i + 1] * hstep, hstep)
 
 
 def hermite_array(x0, x1, y, m, x):
@@ -319,13 +322,7 @@ def hermite_array(x0, x1, y, m, x):
     hstep = (x1 - x0) / (n - 1)
     u = (x - x0) / hstep
     i = np.clip(np.floor(u).astype(int), 0, n - 2)
-    t = u - i
-    y0, y1, m0, m1 = y[i], y[i + 1], m[i] * hstep, m[i + 1] * hstep
-    t2, t3 = t * t, t * t * t
-    v = (2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * m1
-    dv = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * m1) / hstep
-    ddv = ((12 * t - 6) * y0 + (6 * t - 4) * m0 + (-12 * t + 6) * y1 + (6 * t - 2) * m1) / hstep ** 2
-    return v, dv, ddv
+    return _hermite_segment(u - i, y[i], y[i + 1], m[i] * hstep, m[i + 1] * hstep, hstep)
 
 
 def _segment_cubics(x0, x1, y, m):
