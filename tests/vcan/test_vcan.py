@@ -25,6 +25,9 @@ SPEC = "socketcan:vcan0"
 # Python in the guest runs ~12x slower than on the host (more when the host is busy): the host side may need
 # longer than ISO 15765-2's 1 s N_Bs to notice the robot's flow control, which the robot sends within a tick.
 # (The robot's own timeouts stay ISO's.)
+# Command answers under emulation (about 10x slower than the host, and shared): generous, since a slow answer
+# is not what these tests are about.
+ANSWER_S = 30
 SLOW = {"rx_flowcontrol_timeout": 10000, "rx_consecutive_frame_timeout": 10000}
 
 pytestmark = pytest.mark.skipif(not Path("/sys/class/net/vcan0").exists(),
@@ -69,12 +72,12 @@ def test_python_can_and_can_isotp_on_vcan(node, blob):
     bus = open_bus(SPEC)
     try:
         with Robot(bus, isotp_params=SLOW) as r:
-            assert r.ping(timeout=5)["result"] == 0
+            assert r.ping(timeout=ANSWER_S)["result"] == 0
             with pytest.raises(PlanRejected) as e:
-                r.send_plan(blob[:20], timeout=15)
+                r.send_plan(blob[:20], timeout=ANSWER_S)
             assert protocol.reason_name(e.value.reason) == "ERR_LENGTH" and e.value.length == 20
             with pytest.raises(protocol.CommandRefused) as c:
-                r.arm(0xDEAD, timeout=5)
+                r.arm(0xDEAD, timeout=ANSWER_S)
             assert protocol.reason_name(c.value.result) == "ERR_NO_PLAN"
     finally:
         bus.shutdown()
@@ -85,17 +88,17 @@ def test_kernel_isotp_against_the_firmware(node, blob):
     bus = open_bus(SPEC)
     try:
         with Robot(bus, kernel_isotp="vcan0") as r:
-            pid, crc = r.send_plan(blob, timeout=15)
+            pid, crc = r.send_plan(blob, timeout=ANSWER_S)
             assert crc == zlib.crc32(blob[:-4])
-            assert r.get_plan(timeout=15) == blob
+            assert r.get_plan(timeout=ANSWER_S) == blob
             bad = bytearray(blob)
             bad[50] ^= 1
             with pytest.raises(PlanRejected) as e:
-                r.send_plan(bytes(bad), timeout=15)
+                r.send_plan(bytes(bad), timeout=ANSWER_S)
             assert protocol.reason_name(e.value.reason) == "ERR_CRC"
-            r.arm(pid, timeout=5)
-            assert r.wait_frame("Status", timeout=5)["armed_plan_id"] == pid
-            r.abort(timeout=5)
+            r.arm(pid, timeout=ANSWER_S)
+            assert r.wait_frame("Status", timeout=ANSWER_S)["armed_plan_id"] == pid
+            r.abort(timeout=ANSWER_S)
     finally:
         bus.shutdown()
 
