@@ -265,9 +265,10 @@ static json_t *estimates_json(const rc_behaviour_t *b, int id_grip)
     json_object_set_new(id, "resid_rel", json_real(e->resid_rel));
     json_object_set_new(id, "se_rel", json_real(e->se_rel));
     json_object_set_new(id, "holding", json_string(id_grip == 0 ? "a" : "b"));
-    /* base parameters (model.h's hanging A, C and P, Q) and the three friction terms, as solved; null before the
+    /* base parameters (model.h's hanging A, C and P, Q) the three friction terms and the lag, as solved; null before the
      * first solve */
-    const char *names[RC_ID_N] = { "A", "C", "P", "Q", "shoulder_viscous", "shoulder_coulomb", "bar_viscous" };
+    const char *names[RC_ID_N] = { "A", "C", "P", "Q", "shoulder_viscous", "shoulder_coulomb", "bar_viscous",
+                                    "lag_s" };
     for (int i = 0; i < RC_ID_N; i++)
         json_object_set_new(id, names[i], e->rows > 0 ? json_real(e->x[i]) : json_null());
     /* the physical robot the estimate stands for (the belief's m2 closes the direction no swing sees), when it is

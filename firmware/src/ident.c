@@ -13,9 +13,12 @@
                              * with 15 % residual, let friction plants fly a less exact model: friction class
                              * 51/60 against 60/60) */
 #define CHANGE_MAX 0.3f     /* an estimate 30 % off the belief is not believed */
+#define LAG_MAX 0.02f       /* s: a lag beyond this is not a motor's or a sensor's */
 #define FRICTION_MAX 2.0f   /* N m s/rad, N m: beyond any joint this robot could have */
-#define BAR_SCALE 1e-3f     /* the bar's friction held near 0: under sensor noise its column (int w1^2) trades
-                             * with P (measured: P 4.6 % off with it fitted); nothing compensates it anyway */
+#define LAG_SCALE 0.01f     /* s: the lag's prior, far wider than any motor's or sensor's (the data decide) */
+#define BAR_SCALE 0.02f     /* N m s/rad: the bar's friction's prior. Fitted (cumulative rows carry its whole effect;
+                             * held near 0, as the per-window rows needed under noise, it biased C by 0.5-0.8 % on
+                             * the friction plants) */
 
 static void basis(const rc_ident_t *id, const rc_joint_t *s, float e[4])
 {
@@ -41,7 +44,7 @@ void rc_ident_reset(rc_ident_t *id, const rc_model_t *m)
     id->g = m->g;
 }
 
-void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
+void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float th2_sampled, float tau, float dt)
 {
     const long ph = id->ticks % RC_ID_WINDOW;
     id->ticks++;
@@ -52,14 +55,16 @@ void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
          * tick's start, cannot correlate with the noise of its end; tau times a noisy rate can, through the
          * feedback, and biased the work by several per cent under the realistic noise). The shoulder's friction
          * columns likewise from its increments; link 1's by the trapezoid of its rates. */
-        const float d2 = s->th2 - id->th2_prev;
+        const float d2 = th2_sampled - id->th2_prev;
         id->in[0] += d2 * d2 / dt;
         id->in[1] += fabsf(d2);
         id->in[2] += 0.5f * (id->w1_prev * id->w1_prev + w1 * w1) * dt;
         id->in[3] += tau * d2;
+        id->in[4] += (tau - id->tau_prev) / dt * d2;
     }
+    id->tau_prev = tau;
     id->w1_prev = w1;
-    id->th2_prev = s->th2;
+    id->th2_prev = th2_sampled;
     if (ph >= RC_ID_AVG)
         return;
     float e[4];
@@ -67,8 +72,9 @@ void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
     for (int i = 0; i < 4; i++)
         id->blk[i] += e[i];
     if (ph == RC_ID_AVG / 2 - 1) { /* the block's centre: the window's integrals end here, the next ones start */
-        for (int i = 0; i < 4; i++) {
-            id->done[i] = id->in[i];
+        id->w_win = id->in[3];
+        for (int i = 0; i < 5; i++) {
+            id->done[i] += id->in[i];
             id->in[i] = 0.0f;
         }
     }
@@ -85,17 +91,25 @@ void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt)
         row[4] = id->done[0];
         row[5] = id->done[1];
         row[6] = id->done[2];
-        const float y = id->done[3];
+        row[7] = id->done[4];
+        /* the rows are cumulative (from the window that opened the swing), so the work grows to tens of
+         * joules while the misfit stays a fraction of one: the normal equations are kept for the deviation from
+         * the belief, y - row . prior, or float's rounding of the residual (|Rx - y|^2 from them) would drown it */
+        float y = id->done[3];
+        for (int i = 0; i < 4; i++)
+            y -= row[i] * id->prior[i];
         for (int i = 0; i < RC_ID_N; i++) {
             for (int j = 0; j <= i; j++)
                 id->N[i][j] += row[i] * row[j];
             id->r[i] += row[i] * y;
         }
         id->yy += y * y;
+        id->ww += id->w_win * id->w_win;
         id->rows++;
     }
-    for (int i = 0; i < 4; i++)
-        id->prev[i] = avg[i];
+    if (!id->have_prev)
+        for (int i = 0; i < 4; i++)
+            id->prev[i] = avg[i];
     id->have_prev = true;
 }
 
@@ -143,12 +157,12 @@ void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e)
     }
     /* the prior: a 5 % change of each parameter (friction: a tenth of a unit) costs PRIOR_ROWS of one row's mean
      * square work: enough to keep a direction the swing never excites at the belief */
-    const float wr = id->rows > 0 ? id->yy / (float)id->rows : 1.0f;
+    const float wr = id->rows > 0 ? id->ww / (float)id->rows : 1.0f;
     for (int i = 0; i < RC_ID_N; i++) {
-        const float scale = i < 4 ? PRIOR_REL * fabsf(id->prior[i]) : (i < 6 ? 0.1f : BAR_SCALE);
+        const float scale = i < 4 ? PRIOR_REL * fabsf(id->prior[i])
+                                  : (i < 6 ? 0.1f : (i == 6 ? BAR_SCALE : LAG_SCALE));
         const float w = PRIOR_ROWS * wr / (scale * scale);
         a[i][i] += w;
-        b[i] += w * (i < 4 ? id->prior[i] : 0.0f);
     }
     e->rows = id->rows;
     e->ok = false;
@@ -158,34 +172,41 @@ void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e)
             e->x[i] = i < 4 ? id->prior[i] : 0.0f;
         return;
     }
-    chol_solve(a, b);
+    chol_solve(a, b);   /* b: the deviation from the belief */
     for (int i = 0; i < RC_ID_N; i++)
-        e->x[i] = b[i];
-    /* residual of the rows from the normal equations: |Rx - y|^2 = x'Nx - 2 x'r + y'y */
+        e->x[i] = (i < 4 ? id->prior[i] : 0.0f) + b[i];
+    /* residual of the rows from the normal equations: |R dx - y|^2 = dx'N dx - 2 dx'r + y'y */
     float xnx = 0.0f, xr = 0.0f;
     for (int i = 0; i < RC_ID_N; i++) {
-        xr += e->x[i] * id->r[i];
+        xr += b[i] * id->r[i];
         for (int j = 0; j < RC_ID_N; j++)
-            xnx += e->x[i] * (i >= j ? id->N[i][j] : id->N[j][i]) * e->x[j];
+            xnx += b[i] * (i >= j ? id->N[i][j] : id->N[j][i]) * b[j];
     }
     const float ss = xnx - 2.0f * xr + id->yy;
-    e->resid_rel = id->yy > 0.0f ? sqrtf(fmaxf(ss, 0.0f) / id->yy) : 1.0f;
+    e->resid_rel = id->ww > 0.0f ? sqrtf(fmaxf(ss, 0.0f) / id->ww) : 1.0f;
     /* each base parameter's standard error from the rows' scatter: a swing that has not excited a direction
      * leaves it uncertain however small the residual is */
     const float s2 = fmaxf(ss, 0.0f) / (float)(id->rows > RC_ID_N ? id->rows - RC_ID_N : 1);
     e->se_rel = 0.0f;
     for (int i = 0; i < 4; i++) {
-        float u[RC_ID_N] = {0};
-        u[i] = 1.0f;
-        chol_solve(a, u);   /* column i of the inverse: its i-th entry is (N^-1)_ii */
-        const float se = sqrtf(fmaxf(s2 * u[i], 0.0f)) / fabsf(e->x[i]);
+        /* (N^-1)_ii = |L^-1 e_i|^2 (N = L L'): a forward substitution from row i on, the rows above are 0 */
+        float u[RC_ID_N], nii = 0.0f;
+        for (int r = i; r < RC_ID_N; r++) {
+            float v = r == i ? 1.0f : 0.0f;
+            for (int k = i; k < r; k++)
+                v -= a[r][k] * u[k];
+            u[r] = v / a[r][r];
+            nii += u[r] * u[r];
+        }
+        const float se = sqrtf(fmaxf(s2 * nii, 0.0f)) / fabsf(e->x[i]);
         e->se_rel = se > e->se_rel ? se : e->se_rel;
     }
     bool ok = id->rows >= ROWS_MIN && e->resid_rel < RESID_MAX && e->se_rel < SE_MAX;
     for (int i = 0; i < 4; i++)
         ok = ok && fabsf(e->x[i] / id->prior[i] - 1.0f) < CHANGE_MAX;
-    for (int i = 4; i < RC_ID_N; i++)
+    for (int i = 4; i < 7; i++)
         ok = ok && e->x[i] > -0.05f && e->x[i] < FRICTION_MAX;
+    ok = ok && fabsf(e->x[7]) < LAG_MAX;
     e->ok = ok;
 }
 

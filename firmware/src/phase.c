@@ -682,10 +682,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         /* the sampled angles (their increments make the work), the estimate's rates (the energy at the windows'
          * ends: a raw differenced rate's noise there scaled the whole estimate down by 2-4 % under the
          * realistic noise, the errors-in-variables bias of least squares) */
-        rc_joint_t row = raw_joint(b, in);
-        row.dth1 = b->js.dth1;
-        row.dth2 = b->js.dth2;
-        rc_ident_tick(&b->ident, &row, tp, b->period);
+        rc_ident_tick(&b->ident, &b->js, raw_joint(b, in).th2, tp, b->period);
     }
     b->tau = tau;
 

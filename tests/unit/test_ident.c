@@ -42,9 +42,10 @@ static double gauss(void)
     return sqrt(-2.0 * log(u[0])) * cos(6.283185307179586 * u[1]);
 }
 
-/* A forced swing of `seconds` on a robot off the belief; returns the estimate and the plant's truth. */
-static void identify(double seconds, double amp, double noise_ang, double noise_rate, rc_ident_est_t *e,
-                     base_t *truth, rc_model_t *belief)
+/* A forced swing of `seconds` on a robot off the belief, through a motor that lags its command by motor_lag
+ * and with the shoulder's sample sample_age ticks old; returns the estimate and the plant's truth. */
+static void identify_lagged(double seconds, double amp, double noise_ang, double noise_rate, double motor_lag,
+                            int sample_age, rc_ident_est_t *e, base_t *truth, rc_model_t *belief)
 {
     acrobot_sim_t s;
     sim_init(&s);
@@ -57,16 +58,38 @@ static void identify(double seconds, double amp, double noise_ang, double noise_
     rc_outputs_t out = {0};
     out.grip_close[0] = true;
     const long n = (long)(seconds / DT);
+    /* the motor: a first-order lag behind the command (exact per tick for a held command); the shoulder's
+     * sample: sample_age ticks old (a ring of past angles) */
+    const double lag_keep = motor_lag > 0.0 ? exp(-DT / motor_lag) : 0.0;
+    double tau_motor = 0.0, th2_past[8] = {0};
+    float tau_cmd_prev = 0.0f;
     for (long k = 0; k < n; k++) {
         const double t = k * DT;
         /* two incommensurate tones on the shoulder and a slow swing build-up: every regressor moves */
-        out.tau = (float)(amp * (2.0 * sin(2.3 * t) + sin(5.1 * t + 0.4)) - 2.0 * s.dth2);
+        const double cmd = amp * (2.0 * sin(2.3 * t) + sin(5.1 * t + 0.4)) - 2.0 * s.dth2;
         rc_joint_t j = {(float)(s.th1 + noise_ang * gauss()), (float)(s.th2 + noise_ang * gauss()),
                         (float)(s.dth1 + noise_rate * gauss()), (float)(s.dth2 + noise_rate * gauss())};
-        rc_ident_tick(&id, &j, k > 0 ? (float)s.tau_applied : 0.0f, (float)DT);
+        for (int i = 7; i > 0; i--)
+            th2_past[i] = th2_past[i - 1];
+        th2_past[0] = j.th2;
+        const float th2_sampled = (float)th2_past[k >= sample_age ? sample_age : k];
+        /* the torque that acted over the tick that ends now: the command, as the firmware knows it (the
+         * identifier's lag term takes the motor's lag) */
+        rc_ident_tick(&id, &j, th2_sampled, k > 0 ? tau_cmd_prev : 0.0f, (float)DT);
+        /* the motor's mean torque over the coming tick of a held command */
+        const double tau_end = cmd + (tau_motor - cmd) * lag_keep;
+        out.tau = (float)(motor_lag > 0.0 ? cmd + (tau_motor - tau_end) * motor_lag / DT : cmd);
+        tau_motor = tau_end;
         sim_step(&s, &out, DT, 4);
+        tau_cmd_prev = motor_lag > 0.0 ? (float)cmd : (float)s.tau_applied;
     }
     rc_ident_solve(&id, e);
+}
+
+static void identify(double seconds, double amp, double noise_ang, double noise_rate, rc_ident_est_t *e,
+                     base_t *truth, rc_model_t *belief)
+{
+    identify_lagged(seconds, amp, noise_ang, noise_rate, 0.0, 0, e, truth, belief);
 }
 
 static void check(const char *what, const rc_ident_est_t *e, const base_t *b, double tol, bool want_ok)
@@ -101,10 +124,34 @@ static void test_recovers_the_base_parameters_with_noise(void **st)
     base_t b;
     rc_model_t belief;
     identify(30.0, AMP_NOISY, 0.002, 0.05, &e, &b, &belief);
-    /* within a few tenths of a per cent, but the rows' scatter leaves each parameter a standard error above what
-     * the firmware needs before it flies a new model (a 0.2 % inertia error moves a catch by centimetres), so
-     * the estimate is reported and the belief kept */
-    check("2 mrad, 0.05 rad/s", &e, &b, 0.01, false);
+    /* within a few tenths of a per cent: the rows run from the swing's start, so each row's noise (the energy
+     * at its end) is its own and the work it is weighed against grows to tens of joules (per-window rows left
+     * 1-4 % here). Whether it is trusted is the standard error's call, which must cover the error. */
+    check("2 mrad, 0.05 rad/s", &e, &b, 0.005, e.se_rel < 0.002f);
+    for (int i = 0; i < 4; i++) {
+        const double truth[4] = {b.A, b.C, b.P, b.Q};
+        assert_true(fabs((double)e.x[i] / truth[i] - 1) < 3.0 * (double)e.se_rel);
+    }
+}
+
+static void test_the_motor_lag_and_the_sample_age_are_identified(void **st)
+{
+    (void)st;
+    rc_ident_est_t e, plain;
+    base_t b;
+    rc_model_t belief;
+    /* a 2 ms motor behind a shoulder sample 1 ms old: both shift the work by lag x int tau' w2 */
+    identify_lagged(20.0, 3.0, 0, 0, 0.002, 1, &e, &b, &belief);
+    printf("ident lag: %.2f ms identified (2 ms motor + 1 ms sample age)\n", 1e3 * (double)e.x[7]);
+    check("2 ms motor lag, 1 ms sample age", &e, &b, 0.005, e.se_rel < 0.002f);
+    /* the same swing without either */
+    identify(20.0, 3.0, 0, 0, &plain, &b, &belief);
+    printf("ident lag without either: %.2f ms\n", 1e3 * (double)plain.x[7]);
+    /* the lag term moves with the lag, if by less than all of it: the test's torque (tones and a shoulder damper,
+     * -2 w2) makes its column trade with the shoulder's kinetic energy (tau' w2 = -2 w2' w2 + ...); the base
+     * parameters are what must come out right, and did above */
+    const double moved = (double)(e.x[7] - plain.x[7]);
+    assert_true(moved > 0.001 && moved < 0.004);
 }
 
 static void test_the_built_robot_has_the_plants_dynamics(void **st)
@@ -140,6 +187,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_recovers_the_base_parameters_noise_free),
         cmocka_unit_test(test_recovers_the_base_parameters_with_noise),
+        cmocka_unit_test(test_the_motor_lag_and_the_sample_age_are_identified),
         cmocka_unit_test(test_the_built_robot_has_the_plants_dynamics),
         cmocka_unit_test(test_too_few_rows_are_not_trusted),
     };

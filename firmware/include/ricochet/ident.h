@@ -4,8 +4,11 @@
  * lengths are measured) and so is the energy, E = A e_A + C e_C + P e_P + Q e_Q with
  *   e_A = w1^2 / 2,  e_C = w1 w2 + w2^2 / 2,  e_P = -g cos th1,  e_Q = l1 cos th2 (w1^2 + w1 w2) - g cos(th1 + th2).
  * Over a window of the swing, the energy balance with the shoulder's work and three friction terms,
- *   dE = int tau w2 - cv int w2^2 - cc int |w2| - bv int w1^2,
- * is one linear row in (A, C, P, Q, cv, cc, bv) that needs no acceleration (robustness notes: accelerations by
+ *   dE = int tau w2 - cv int w2^2 - cc int |w2| - bv int w1^2 - lag int tau' w2,
+ * is one linear row in (A, C, P, Q, cv, cc, bv, lag) that needs no acceleration. `lag` is the motor's lag behind
+ * its command plus the samples' age: to first order either shifts the work the commanded torque seems to do by
+ * lag int tau' w2 (a lag of 1-3 ms biased the estimate by 0.5-1 % and showed up as friction without it).
+ * It (robustness notes: accelerations by
  * differencing made noisy regressors that biased the fit). The rows' normal equations are accumulated with a
  * prior on the belief (robot.json's values, no friction), so a poorly excited direction stays at the belief;
  * rc_ident_solve gives the estimate and a verdict (enough rows, a small residual, a physical robot). */
@@ -15,20 +18,24 @@
 #include <stdbool.h>
 #include "ricochet/model.h"
 
-#define RC_ID_N 7           /* A, C, P, Q, cv, cc, bv */
+#define RC_ID_N 8           /* A, C, P, Q, cv, cc, bv, lag */
 #define RC_ID_WINDOW 200    /* ticks per row */
 #define RC_ID_AVG 16        /* ticks averaged at each end of a row */
 
 typedef struct {
     float N[RC_ID_N][RC_ID_N], r[RC_ID_N];   /* normal equations of the rows (without the prior) */
-    float yy;                                 /* sum of the squared right-hand sides */
+    float ww;                                 /* sum of the squared works of the windows (the prior's scale) */
+    float w_win;                              /* the last window's work */
+    float yy;                                 /* sum of the squared right-hand sides (less the belief's) */
     float prior[RC_ID_N];                     /* the belief */
     /* each window's ends: the energy basis averaged over RC_ID_AVG ticks around the boundary (noisy samples
      * average out; the notes measured 1-4 % bias from single noisy ends); the integrals run between the
      * averaging blocks' centres */
     float blk[4], prev[4];
     bool have_prev;
-    float in[4], done[4];                     /* int w2^2, int |w2|, int w1^2, work: running and complete */
+    float in[5], done[5];                     /* int w2^2, int |w2|, int w1^2, work, int tau' w2: running and
+                                               * complete */
+    float tau_prev;                           /* the torque of the previous tick (its rate: the lag column) */
     float w1_prev;                            /* link 1's rate at the previous tick (its trapezoid) */
     float th2_prev;                           /* the shoulder's angle at the previous tick (the increments) */
     long ticks;
@@ -37,8 +44,8 @@ typedef struct {
 } rc_ident_t;
 
 typedef struct {
-    float x[RC_ID_N];       /* A, C, P, Q (model.h's hanging A, C and P, Q), cv, cc, bv */
-    float resid_rel;        /* RMS residual over RMS right-hand side */
+    float x[RC_ID_N];       /* A, C, P, Q (model.h's hanging A, C and P, Q), cv, cc, bv, lag (s) */
+    float resid_rel;        /* RMS residual of a row over the RMS work of one window */
     float se_rel;           /* largest relative standard error of A, C, P, Q */
     int rows;
     bool ok;                /* trusted: enough rows, small residual, a physical robot */
@@ -46,8 +53,9 @@ typedef struct {
 
 /* Starts over for the robot m hangs as (the belief as the prior). */
 void rc_ident_reset(rc_ident_t *id, const rc_model_t *m);
-/* One tick: the hanging state s (model frame) and the torque that acted over the tick that ends now. */
-void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float tau, float dt);
+/* One tick: the hanging state s (model frame, at the tick: the energy), the shoulder's sampled angle (its
+ * increments: the work) and the torque commanded over the tick that ends now. */
+void rc_ident_tick(rc_ident_t *id, const rc_joint_t *s, float th2_sampled, float tau, float dt);
 void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e);
 /* The physical robot (m1, m2, lc1, lc2, I1, I2) for an estimate, with the belief's m2 closing the one direction
  * the hanging dynamics cannot see (every model the firmware uses, hanging, flying and swapped, is the same for
