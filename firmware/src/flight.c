@@ -103,6 +103,7 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->lead = 0.0f;
     f->rate_var = 1e6f; /* unknown: the release rates move onto H */
     f->ang_var = 1e-4f; /* unknown: 10 mrad, the fit hardly moves off the model */
+    f->model_var = 0.05f * 0.05f; /* unknown: a model nobody identified, 5 % */
 }
 
 void rc_flight_set_rate_var(rc_flight_t *f, float var)
@@ -113,6 +114,11 @@ void rc_flight_set_rate_var(rc_flight_t *f, float var)
 void rc_flight_set_angle_var(rc_flight_t *f, float var)
 {
     f->ang_var = var > 0.0f ? var : 0.0f;
+}
+
+void rc_flight_set_model_var(rc_flight_t *f, float rel_var)
+{
+    f->model_var = rel_var > 0.0f ? rel_var : 0.0f;
 }
 
 void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead)
@@ -188,7 +194,7 @@ rc_vec2_t rc_flight_predict(const rc_flight_t *f, const rc_model_t *m, const rc_
  * from the hanging model's A, C, P, Q: two equations linear in u, solved together by least squares. The CoM's
  * offset from gripper 1 is (P e1 + Q e12) u: its scale against the model's is u M. */
 #define SCALE_RANGE 0.02f   /* a scale this far from 1 is not believed (the total mass is weighed) */
-#define SCALE_SE_MAX 0.001f /* largest standard error of a scale that is used */
+#define SCALE_PRIOR_SD 0.003f /* the weighed total mass's spread (+-0.5 %, uniform: 0.29 %) */
 /* Gaussian elimination of a 3 x 3 system with its right-hand side in column 3, in place (the upper triangle
  * stays in A); false on a pivot that is not positive (both systems here are positive definite). */
 static bool eliminate3(float A[3][4])
@@ -216,30 +222,43 @@ static void back3(float A[3][4], float x[3])
     }
 }
 
-static float scale_of(const rc_model_t *m, float b1, float g1)
+/* p: the hanging model's A, C, P, Q */
+static float scale_of(const float p[4], float l1, float M, float b1, float g1)
 {
-    const float A = m->hang.A, C = m->hang.C, P = m->P, Q = m->Q, S = P * P + Q * Q;
-    const float d1 = P * Q - b1 * S, n1 = Q * m->l1 - b1 * A;
+    const float A = p[0], C = p[1], P = p[2], Q = p[3], S = P * P + Q * Q;
+    const float d1 = P * Q - b1 * S, n1 = Q * l1 - b1 * A;
     const float d2 = Q * Q - g1 * S, n2 = C - g1 * A;
     const float dd = d1 * d1 + d2 * d2;
-    return dd > 0.0f ? (d1 * n1 + d2 * n2) / dd * m->M : 0.0f;
+    return dd > 0.0f ? (d1 * n1 + d2 * n2) / dd * M : 0.0f;
 }
 
-/* The scale from the fitted ratios, taken only when its standard error (from the ratios' variances vb, vg)
- * is small: a noisy flight keeps the model's scale. */
+/* The scale from the fitted ratios, weighed against the weighed mass: its variance is the ratios' (vb, vg,
+ * from the flight) plus the hanging model's (model_var, each of A, C, P, Q relative): alpha = A - (P^2 + Q^2)/M
+ * is a quarter of A, so the scale moves about four times as much as A does, and a model a tenth of a per cent
+ * off would put the CoM's parabola centimetres off at the catch. The prior: the total mass within SCALE_PRIOR_SD. */
 static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1, float g1, float vb, float vg)
 {
-    const float sc = scale_of(m, b1, g1);
+    float p[4] = {m->hang.A, m->hang.C, m->P, m->Q};
+    const float sc = scale_of(p, m->l1, m->M, b1, g1);
     const float h = 1e-3f;
-    const float sb = (scale_of(m, b1 + h, g1) - sc) / h, sg = (scale_of(m, b1, g1 + h) - sc) / h;
-    const float var = sb * sb * vb + sg * sg * vg;
-    if (!(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var < SCALE_SE_MAX * SCALE_SE_MAX))
+    const float sb = (scale_of(p, m->l1, m->M, b1 + h, g1) - sc) / h, sg = (scale_of(p, m->l1, m->M, b1, g1 + h) - sc) / h;
+    float var = sb * sb * vb + sg * sg * vg;
+    for (int i = 0; i < 4; i++) {   /* d scale / d ln p_i, by a relative step of 1e-3 */
+        const float keep = p[i];
+        p[i] = keep * (1.0f + h);
+        const float si = (scale_of(p, m->l1, m->M, b1, g1) - sc) / h;
+        p[i] = keep;
+        var += si * si * f->model_var;
+    }
+    if (!(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var >= 0.0f))
         return;
-    f->com_scale = sc;
-    f->x0 = sc * f->x0m; f->y0 = sc * f->y0m;
-    f->vx0 = sc * f->vx0m; f->vy0 = sc * f->vy0m;
-    f->tip_a = m->l1 - sc * m->P / m->M;
-    f->tip_b = m->l2 - sc * m->Q / m->M;
+    const float vp = SCALE_PRIOR_SD * SCALE_PRIOR_SD;
+    const float fused = 1.0f + (sc - 1.0f) * vp / (vp + var);
+    f->com_scale = fused;
+    f->x0 = fused * f->x0m; f->y0 = fused * f->y0m;
+    f->vx0 = fused * f->vx0m; f->vy0 = fused * f->vy0m;
+    f->tip_a = m->l1 - fused * m->P / m->M;
+    f->tip_b = m->l2 - fused * m->Q / m->M;
 }
 
 /* The rotation in flight depends on the inertia ratios only: with H = c1 [(c2 + c3 cos) w1 + (c4 + c5 cos) w2]

@@ -198,7 +198,8 @@ void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e)
             u[r] = v / a[r][r];
             nii += u[r] * u[r];
         }
-        const float se = sqrtf(fmaxf(s2 * nii, 0.0f)) / fabsf(e->x[i]);
+        e->se[i] = sqrtf(fmaxf(s2 * nii, 0.0f));
+        const float se = e->se[i] / fabsf(e->x[i]);
         e->se_rel = se > e->se_rel ? se : e->se_rel;
     }
     bool ok = id->rows >= ROWS_MIN && e->resid_rel < RESID_MAX && e->se_rel < SE_MAX;

@@ -31,6 +31,7 @@
 #define JAW_TEST_MAX 0.2f    /* s: a jaw test with no closed feedback by then has failed */
 #define AGE_MAX 0.05f        /* s: a sample older than this is not predicted forward (sensors_sane flags it) */
 #define ID_EVERY 1.0f        /* s of pumping between identification solves */
+#define MODEL_VAR_UNKNOWN (0.05f * 0.05f) /* relative variance of a model nobody identified (robot.json) */
 #define ID_APPLY_MIN 0.01f   /* a base parameter this far (relative) from the belief: the belief is wrong */
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 
@@ -53,6 +54,7 @@ void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_t
     rc_model_init(&b->model[RC_GRIP_A], false);
     rc_model_init(&b->model[RC_GRIP_B], true);
     rc_ident_reset(&b->ident, &b->model[RC_GRIP_A]);
+    b->model_var = MODEL_VAR_UNKNOWN;
     b->holding = RC_GRIP_A;
     b->gains.kp = 400.0f;
     b->gains.kd = 40.0f;
@@ -367,7 +369,12 @@ static void identify(rc_behaviour_t *b)
     /* flown only from the first bar's pump from rest (the longest and cleanest excitation): the estimates from
      * later bars, after a catch, came out up to 1 % off with a 0.1 % standard error on the nominal robot (not
      * yet understood), so they are reported, not flown */
-    if (!b->id_apply || b->leaps_done > 0 || off < ID_APPLY_MIN)
+    if (b->leaps_done > 0)
+        return;
+    /* how well the model flown is known (the flight's CoM scale weighs by it): a belief the estimate confirmed
+     * is off by up to their distance */
+    b->model_var = (off * off + b->id_est.se_rel * b->id_est.se_rel);
+    if (!b->id_apply || off < ID_APPLY_MIN)
         return;
     rc_model_t m, sw;
     if (!rc_ident_robot(&b->id_est, &b->model[b->holding], &m, &sw))
@@ -375,6 +382,7 @@ static void identify(rc_behaviour_t *b)
     b->model[b->holding] = m;
     b->model[1 - b->holding] = sw;
     b->id_applied = true;
+    b->model_var = b->id_est.se_rel * b->id_est.se_rel;
     b->bar_ok = false; /* a new model: a new barrier */
     b->energy = rc_model_energy(&b->model[b->holding], &b->js);
 }
@@ -450,6 +458,7 @@ static void release(rc_behaviour_t *b)
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
     rc_flight_set_rate_var(&b->flight, rc_est_rate_var(&b->est));
     rc_flight_set_angle_var(&b->flight, rc_est_angle_var(&b->est));
+    rc_flight_set_model_var(&b->flight, b->model_var);
     if (b->grip_lead > 0.0f) /* the jaws close on the tick grid, their closing time after the command */
         rc_flight_set_catch_grid(&b->flight, b->period, b->jaw_time[1 - b->holding] > 0.0f
                                                             ? b->jaw_time[1 - b->holding] : b->grip_lead);

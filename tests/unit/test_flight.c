@@ -273,7 +273,7 @@ typedef struct {
 
 /* Fly plan p from its nominal release on plant sp (link a holding), the firmware believing model m, with or
  * without the flight's own fit of its inertia ratios and CoM scale. */
-static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool fit)
+static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool fit, float model_var)
 {
     acrobot_sim_t s;
     sim_init(&s);
@@ -288,6 +288,7 @@ static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_m
     rc_flight_start(&f, m, &p->tab, &j, (float)p->d, (float)p->h, (float)p->tf);
     rc_flight_set_angle_var(&f, 0.0f); /* exact samples: the fit's prior is only the floor, */
     rc_flight_set_rate_var(&f, 0.0f);  /* and the release rates stay as measured */
+    rc_flight_set_model_var(&f, model_var);
     float th1u = in.phi_a;
     const int n = (int)(1.3 * p->tf / 1e-3);
     for (int i = 0; i < n; i++) {
@@ -344,7 +345,13 @@ static void test_flight_fits_the_robot_it_flies(void **st)
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         fplan_t p;
         make_plan(&p, CASES[cases[c]].R, CASES[cases[c]].d, 0.0, CASES[cases[c]].tf, CASES[cases[c]].th2f_min);
-        const fit_result_t off = fly_fit(&p, &sp, &m, false), on = fly_fit(&p, &sp, &m, true);
+        /* the hanging model exact (variance 0), as the fit's premise; and known only to 0.2 %, as an
+         * identification leaves it: the CoM scale from it is then about 0.6 % uncertain (alpha is a quarter of
+         * A), twice the weighed mass's spread, so the mass mostly stays as weighed (a fifth of the way) */
+        const fit_result_t off = fly_fit(&p, &sp, &m, false, 0.0f), on = fly_fit(&p, &sp, &m, true, 0.0f);
+        const fit_result_t vague = fly_fit(&p, &sp, &m, true, 0.002f * 0.002f);
+        printf("  with the hanging model known to 0.2 %%: CoM scale %.5f\n", vague.scale);
+        assert_true(fabs(vague.scale - 1.0) < 0.33 * eps);
         printf("d=%.2f: model's flight b' %.4f g' %.4f, plant's %.4f %.4f, fitted %.4f %.4f; CoM scale %.5f "
                "(true %.5f); miss %.1f mm without the fit, %.1f mm with it\n", p.d, (double)(m.c5 / m.c2),
                (double)(m.c4 / m.c2), b_true, g_true, on.b, on.g, on.scale, 1 + eps, 1e3 * off.min_miss,

@@ -130,6 +130,8 @@ typedef struct {
                                * happens at lead + a whole number of ticks after release; 0: any time */
     float rate_var;           /* (rad/s)^2: variance of the release rates' estimate (how far H may move them) */
     float ang_var;            /* rad^2: the angle samples' noise variance (how far the flight's fit may go) */
+    float model_var;          /* relative variance of the hanging model's A, C, P, Q (how far the CoM scale may
+                               * trust them) */
     /* the flight's own fit of its rotation (flight.c): d theta1 = h dt - b' cos theta2 (2 d theta1 + d theta2)
      * - g' d theta2 over windows, least squares with the model as a weak prior */
     rc_fly_coef_t k;          /* the coefficients the prediction uses: the model's, then the fit's */
@@ -158,6 +160,9 @@ void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead);
 void rc_flight_set_rate_var(rc_flight_t *f, float var);
 /* The angle samples' noise variance (IMU and encoder together), for the flight's own fit. */
 void rc_flight_set_angle_var(rc_flight_t *f, float var);
+/* How well the hanging model's A, C, P, Q are known (relative variance; rc_flight_start assumes the 5 % of a
+ * model nobody identified): the CoM scale the flight finds from them weighs against the weighed mass by it. */
+void rc_flight_set_model_var(rc_flight_t *f, float rel_var);
 /* One raw sample (model frame, not the estimate: its prediction would colour the fit with the model) for the
  * flight's fit of its inertia ratios and, from them and m's hanging parameters, of the CoM's scale. */
 void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t *raw, float dt);

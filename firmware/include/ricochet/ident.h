@@ -47,6 +47,7 @@ typedef struct {
     float x[RC_ID_N];       /* A, C, P, Q (model.h's hanging A, C and P, Q), cv, cc, bv, lag (s) */
     float resid_rel;        /* RMS residual of a row over the RMS work of one window */
     float se_rel;           /* largest relative standard error of A, C, P, Q */
+    float se[4];            /* the standard errors of A, C, P, Q */
     int rows;
     bool ok;                /* trusted: enough rows, small residual, a physical robot */
 } rc_ident_est_t;
