@@ -479,7 +479,9 @@ static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
     /* a new frame for the identification: rows from this bar, the model in use as the prior */
     rc_ident_reset(&b->ident, &b->model[b->holding]);
     b->t_id = b->t;
-    /* the impact changed the rates at once: take them from the sample, not the flight's prediction */
+    /* the impact changed the rates at once: take them from the sample, not the flight's prediction; this tick's
+     * sample and any older than the impact are not to be trusted (rc_phase_step holds the torque off) */
+    b->impact_hold = 2 + (int)(in->sample_age / b->period);
     float z[4];
     sample_of(b, in, z);
     rc_est_take_rates(&b->est, z);
@@ -674,6 +676,19 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
                 land_update(b);
             tau = sane ? swing_torque(b, 0.0f, b->e_top) : 0.0f;
         }
+    }
+
+    /* the ticks after an impact: until a sample from after it arrives, the rates are not known (the catch tick's
+     * sample straddles the impact: the landing law answered it with a full-scale tick of the wrong sign on the
+     * 6.5-8 m leaps), so no torque, and the rates are taken from each new sample whole */
+    if (b->impact_hold > 0 && sane && !b->air) {
+        b->impact_hold--;
+        float z[4];
+        sample_of(b, in, z);
+        rc_est_take_rates(&b->est, z);
+        js_from_est(b);
+        b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+        tau = 0.0f;
     }
 
     /* actuator limit and its saturation timer (a fault once it lasts longer than sat_time_max) */

@@ -76,3 +76,22 @@ def test_a_course_planned_leap_by_leap_from_each_catch_flies(sil_bin, tmp_path):
     assert s["leaps_attempted"] == 3 and s["leaps_caught"] == 3, s["leaps"]
     for leap in s["leaps"]:
         assert leap["caught"] and leap["stable"] and leap["miss_mm"] <= 20.0, leap
+
+
+@pytest.mark.parametrize("d,h,latency", [(6.5, 0.0, None), (7.5, 0.0, None), (8.0, 0.0, None), (8.0, 0.5, 0.002)])
+def test_no_torque_until_the_rates_after_the_impact_are_known(d, h, latency, sil_bin, tmp_path):
+    """The catch tick's sample straddles the impact: the landing law, fed its rates, answered with a full-scale tick
+    of the wrong sign (+40 N m, then -16 N m) on the long leaps. Until a sample from after the impact arrives
+    (sample age included) the firmware commands nothing; then the landing law, within its own budget."""
+    log = tmp_path / "log.csv"
+    plan, r = fly(d, h, log=log, settle=1.0, duration=60.0, latency=latency)
+    leap = r.summary["leaps"][0]
+    assert leap["caught"] and leap["stable"], leap["outcome"]
+    L = sil.read_log(log)
+    kc = int(np.flatnonzero((np.array(L["holding"]) == 1) & (np.array(L["on_bar_b"]) == 1))[0])
+    tau = np.array(L["tau_cmd"][kc - 1:kc + 30])
+    held = 2 + int((latency or 0.0) / 1e-3)
+    # the log's row carries the command the row's tick answered with, a tick or two after the plant shows the catch
+    first = int(np.flatnonzero(tau == 0.0)[0])
+    assert first <= 3 and np.all(tau[first:first + held] == 0.0), tau[:8]
+    assert np.max(np.abs(tau[first + held:])) <= 0.875 * R.tau_max + 1e-6, tau

@@ -33,6 +33,7 @@ typedef struct {
     rc_ident_t ident;
     rc_ident_est_t id_est;
     bool id_applied;
+    int impact_hold;          /* ticks after a catch with no torque, the rates taken from the samples */
     float model_var;          /* relative variance of the flown model's A, C, P, Q (the flight's CoM scale) */
     /* the last over-the-bar energy computed for a plan's constraint (the endpoint and the phase machine both
      * check a newly armed plan in the same tick: one barrier scan, not two, keeps that tick within budget) */
