@@ -32,6 +32,7 @@
 #define AGE_MAX 0.05f        /* s: a sample older than this is not predicted forward (sensors_sane flags it) */
 #define ID_EVERY 1.0f        /* s of pumping between identification solves */
 #define MODEL_VAR_UNKNOWN (0.05f * 0.05f) /* relative variance of a model nobody identified (robot.json) */
+#define ID_SIGMAS 3.0f       /* ... and this many of its standard errors */
 #define ID_APPLY_MIN 0.01f   /* a base parameter this far (relative) from the belief: the belief is wrong */
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 
@@ -361,10 +362,13 @@ static void identify(rc_behaviour_t *b)
     /* the model only when the swing says the belief is off by more than the identification resolves (about
      * 0.5 %, tests/unit/test_ident.c): the flight's rotation goes with the inertias, and a 0.2 % change of them
      * moves the catch by centimetres, so a belief that is right is kept as it is */
+    /* the belief is refuted when a base parameter is both ID_APPLY_MIN and ID_SIGMAS standard errors off it */
     float off = 0.0f;
+    bool refuted = false;
     for (int i = 0; i < 4; i++) {
         const float d = fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f);
         off = d > off ? d : off;
+        refuted = refuted || (d >= ID_APPLY_MIN && fabsf(b->id_est.x[i] - b->ident.prior[i]) > ID_SIGMAS * b->id_est.se[i]);
     }
     /* flown only from the first bar's pump from rest (the longest and cleanest excitation): the estimates from
      * later bars, after a catch, came out up to 1 % off with a 0.1 % standard error on the nominal robot (not
@@ -374,11 +378,19 @@ static void identify(rc_behaviour_t *b)
     /* how well the model flown is known (the flight's CoM scale weighs by it): a belief the estimate confirmed
      * is off by up to their distance */
     b->model_var = (off * off + b->id_est.se_rel * b->id_est.se_rel);
-    if (!b->id_apply || off < ID_APPLY_MIN)
-        return;
     rc_model_t m, sw;
-    if (!rc_ident_robot(&b->id_est, &b->model[b->holding], &m, &sw))
+    if (!b->id_apply || !refuted || !rc_ident_robot(&b->id_est, &b->model[b->holding], &m, &sw)) {
+        /* the latest estimate does not refute the belief: fly the belief (an earlier, rougher estimate that
+         * did is withdrawn) */
+        if (b->id_applied) {
+            rc_model_init(&b->model[RC_GRIP_A], false);
+            rc_model_init(&b->model[RC_GRIP_B], true);
+            b->id_applied = false;
+            b->bar_ok = false;
+            b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+        }
         return;
+    }
     b->model[b->holding] = m;
     b->model[1 - b->holding] = sw;
     b->id_applied = true;

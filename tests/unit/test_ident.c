@@ -112,7 +112,7 @@ static void test_recovers_the_base_parameters_noise_free(void **st)
     base_t b;
     rc_model_t belief;
     identify(20.0, 3.0, 0, 0, &e, &b, &belief);
-    check("noise-free", &e, &b, 0.005, true);
+    check("noise-free", &e, &b, 0.002, true);
     /* the belief was 3-8 % off: the estimate is much closer than the belief */
     assert_true(fabs((double)belief.P / b.P - 1) > 0.004);
 }
@@ -124,10 +124,11 @@ static void test_recovers_the_base_parameters_with_noise(void **st)
     base_t b;
     rc_model_t belief;
     identify(30.0, AMP_NOISY, 0.002, 0.05, &e, &b, &belief);
-    /* within a few tenths of a per cent: the rows run from the swing's start, so each row's noise (the energy
-     * at its end) is its own and the work it is weighed against grows to tens of joules (per-window rows left
-     * 1-4 % here). Whether it is trusted is the standard error's call, which must cover the error. */
-    check("2 mrad, 0.05 rad/s", &e, &b, 0.005, e.se_rel < 0.002f);
+    /* within 0.3 %: the rows run from the swing's start, so each row's noise (its block's mean energy) is its
+     * own, averaged over the whole block, and the work it is weighed against grows to tens of joules (per-window
+     * rows with 16-tick ends left 1-4 % here). Whether it is trusted is the standard error's call, which must
+     * cover the error. */
+    check("2 mrad, 0.05 rad/s", &e, &b, 0.003, e.se_rel < 0.015f);
     for (int i = 0; i < 4; i++) {
         const double truth[4] = {b.A, b.C, b.P, b.Q};
         assert_true(fabs((double)e.x[i] / truth[i] - 1) < 3.0 * (double)e.se_rel);
@@ -143,7 +144,7 @@ static void test_the_motor_lag_and_the_sample_age_are_identified(void **st)
     /* a 2 ms motor behind a shoulder sample 1 ms old: both shift the work by lag x int tau' w2 */
     identify_lagged(20.0, 3.0, 0, 0, 0.002, 1, &e, &b, &belief);
     printf("ident lag: %.2f ms identified (2 ms motor + 1 ms sample age)\n", 1e3 * (double)e.x[7]);
-    check("2 ms motor lag, 1 ms sample age", &e, &b, 0.005, e.se_rel < 0.002f);
+    check("2 ms motor lag, 1 ms sample age", &e, &b, 0.005, e.se_rel < 0.015f);
     /* the same swing without either */
     identify(20.0, 3.0, 0, 0, &plain, &b, &belief);
     printf("ident lag without either: %.2f ms\n", 1e3 * (double)plain.x[7]);

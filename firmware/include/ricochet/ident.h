@@ -19,22 +19,21 @@
 #include "ricochet/model.h"
 
 #define RC_ID_N 8           /* A, C, P, Q, cv, cc, bv, lag */
-#define RC_ID_WINDOW 200    /* ticks per row */
-#define RC_ID_AVG 16        /* ticks averaged at each end of a row */
+#define RC_ID_WINDOW 200    /* ticks per block: one row per block */
 
 typedef struct {
     float N[RC_ID_N][RC_ID_N], r[RC_ID_N];   /* normal equations of the rows (without the prior) */
     float ww;                                 /* sum of the squared works of the windows (the prior's scale) */
-    float w_win;                              /* the last window's work */
     float yy;                                 /* sum of the squared right-hand sides (less the belief's) */
     float prior[RC_ID_N];                     /* the belief */
-    /* each window's ends: the energy basis averaged over RC_ID_AVG ticks around the boundary (noisy samples
-     * average out; the notes measured 1-4 % bias from single noisy ends); the integrals run between the
-     * averaging blocks' centres */
-    float blk[4], prev[4];
-    bool have_prev;
-    float in[5], done[5];                     /* int w2^2, int |w2|, int w1^2, work, int tau' w2: running and
-                                               * complete */
+    /* blocks of RC_ID_WINDOW ticks: the energy basis summed over the block, and the integrals (int w2^2,
+     * int |w2|, int w1^2, work, int tau' w2) as they were at the block's start (base), within it (inb) and summed
+     * over its ticks (sinb); the first block's means are the rows' reference */
+    float blk[4];
+    float base[5], inb[5], sinb[5];
+    float ref[4 + 5];
+    int nblk;
+    bool have_ref;
     float tau_prev;                           /* the torque of the previous tick (its rate: the lag column) */
     float w1_prev;                            /* link 1's rate at the previous tick (its trapezoid) */
     float th2_prev;                           /* the shoulder's angle at the previous tick (the increments) */
