@@ -44,6 +44,11 @@ float rc_est_angle_var(const rc_est_t *e)
     return e->ch[0].va + e->ch[1].va;
 }
 
+float rc_est_gyro_var(const rc_est_t *e)
+{
+    return e->ch[0].vr;
+}
+
 void rc_est_new_dynamics(rc_est_t *e)
 {
     e->acc_fresh = true;

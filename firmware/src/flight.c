@@ -78,7 +78,6 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->fit_n = 0u;
     f->fitted = false;
     f->rel = *s;
-    f->H_rel = f->H;
     float y, dy, ddy;
     rc_table_eval(tab, 0.0f, &y, &dy, &ddy);
     /* start the reference at the measured shoulder state: no tracking transient at release */
@@ -102,7 +101,7 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->grid = 0.0f;
     f->lead = 0.0f;
     f->rate_var = 1e6f; /* unknown: the release rates move onto H */
-    f->ang_var = 1e-4f; /* unknown: 10 mrad, the fit hardly moves off the model */
+    f->incr_var = 1e-5f; /* unknown: 3 mrad a tick, the fit hardly moves off the model */
     f->model_var = 0.05f * 0.05f; /* unknown: a model nobody identified, 5 % */
 }
 
@@ -111,9 +110,9 @@ void rc_flight_set_rate_var(rc_flight_t *f, float var)
     f->rate_var = var > 0.0f ? var : 0.0f;
 }
 
-void rc_flight_set_angle_var(rc_flight_t *f, float var)
+void rc_flight_set_incr_var(rc_flight_t *f, float var)
 {
-    f->ang_var = var > 0.0f ? var : 0.0f;
+    f->incr_var = var > 0.0f ? var : 0.0f;
 }
 
 void rc_flight_set_model_var(rc_flight_t *f, float rel_var)
@@ -278,16 +277,19 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
 {
     const float c = rc_cosf(s->th2);
     if (f->fit_n == 0u) {
-        f->w_prev[0] = s->th1; f->w_prev[1] = s->th2; f->w_prev[2] = c;
+        f->w_prev[0] = s->dth1; f->w_prev[1] = s->th2; f->w_prev[2] = c;
         f->w_acc[0] = f->w_acc[1] = f->w_acc[2] = 0.0f;
         f->fit_n = 1u;
         return;
     }
-    const float d1 = rc_wrap_pi(s->th1 - f->w_prev[0]), d2 = s->th2 - f->w_prev[1];
+    /* link 1's increment from its rate (the gyro's trapezoid: 0.05 rad/s of white noise integrates to 0.2 mrad
+     * over a window, where the IMU's 2 mrad angles differenced gave 2.8 mrad and, being in both sides of the
+     * row, biased h by 1-2 %); the shoulder's from its angle (the encoder) */
+    const float d1 = 0.5f * (s->dth1 + f->w_prev[0]) * dt, d2 = s->th2 - f->w_prev[1];
     f->w_acc[0] += d1;
     f->w_acc[1] += d2;
     f->w_acc[2] += 0.5f * (c + f->w_prev[2]) * (2.0f * d1 + d2);
-    f->w_prev[0] = s->th1; f->w_prev[1] = s->th2; f->w_prev[2] = c;
+    f->w_prev[0] = s->dth1; f->w_prev[1] = s->th2; f->w_prev[2] = c;
     if (f->fit_n++ % FIT_WIN != 0u)
         return;
     const float x[3] = {(float)FIT_WIN * dt, -f->w_acc[2], -f->w_acc[1]}, y = f->w_acc[0];
@@ -303,11 +305,16 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
     const float b0 = f->rel_k.c5 / f->rel_k.c2, g0 = f->rel_k.c4 / f->rel_k.c2;
     /* (N + prior) p = r + prior p0, Gaussian elimination on the symmetric 3 x 3; the prior's weight is a
      * row's error variance (twice the angles' noise at each end) over the prior's own */
-    const float vrow = 2.0f * f->ang_var + FIT_VAR_MIN;
+    const float vrow = (float)FIT_WIN * f->incr_var + FIT_VAR_MIN;
     const float wb = vrow / (FIT_PRIOR_REL * FIT_PRIOR_REL * b0 * b0), wg = vrow / (FIT_PRIOR_REL * FIT_PRIOR_REL * g0 * g0);
     float A[3][4] = {{N[0], N[1], N[3], f->fitr[0]},
                      {N[1], N[2] + wb, N[4], f->fitr[1] + wb * b0},
                      {N[3], N[4], N[5] + wg, f->fitr[2] + wg * g0}};
+    /* h's variance, vrow times the (0, 0) entry of the inverse, by cofactors before the elimination */
+    const float c00 = A[1][1] * A[2][2] - A[1][2] * A[1][2];
+    const float det = A[0][0] * c00 - A[0][1] * (A[0][1] * A[2][2] - A[1][2] * A[0][2])
+                      + A[0][2] * (A[0][1] * A[1][2] - A[1][1] * A[0][2]);
+    const float vh = det > 0.0f ? vrow * c00 / det : 1.0f;
     if (!eliminate3(A))
         return;
     float p[3];
@@ -324,6 +331,7 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
     f->k.c3 = 2.0f * f->k.c5;
     f->k.c4 = p2 * f->k.c2;
     f->H = p0 * f->k.c1 * f->k.c2;
+    f->H_var = vh * (f->k.c1 * f->k.c2) * (f->k.c1 * f->k.c2);
     f->fitted = true;
     com_scale_from_ratios(f, m, p1, p2, vb, vg);
 }
@@ -343,8 +351,16 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
          * ones move onto H. Then recompute the CoM velocity. */
         const float c = rc_cosf(f->rel.th2);
         const float a1 = f->k.c1 * (f->k.c2 + f->k.c3 * c), a2 = f->k.c1 * (f->k.c4 + f->k.c5 * c);
-        const float sh = H_MODEL_REL * f->H_rel;
-        const float k = (f->H - f->H_rel) / (a1 * a1 + a2 * a2 + sh * sh / (f->rate_var + 1e-12f));
+        /* H's own variance: the fit's (its rows' noise through the normal equations), or, averaged from the
+         * estimate's rates before the fit, the rates' (their errors are correlated over many ticks: no credit
+         * for the average); plus the model's share */
+        /* the release rates' H with the same coefficients as the measured H (the fit's, once it has them: H is
+         * a small difference of large terms, and the model's coefficients put it 40-80 % apart from the fit's
+         * on the long leaps' fast shoulder) */
+        const float H_rel = a1 * f->rel.dth1 + a2 * f->rel.dth2;
+        const float sh = H_MODEL_REL * H_rel;
+        const float vH = sh * sh + (f->fitted ? f->H_var : (a1 * a1 + a2 * a2) * f->rate_var);
+        const float k = (f->H - H_rel) / ((a1 * a1 + a2 * a2) * (1.0f + vH / ((a1 * a1 + a2 * a2) * f->rate_var + 1e-12f)));
         rc_joint_t r = f->rel;
         r.dth1 += k * a1;
         r.dth2 += k * a2;

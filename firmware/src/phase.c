@@ -469,7 +469,7 @@ static void release(rc_behaviour_t *b)
     b->release_err[3] = b->js.dth2 - p->dtheta20;
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
     rc_flight_set_rate_var(&b->flight, rc_est_rate_var(&b->est));
-    rc_flight_set_angle_var(&b->flight, rc_est_angle_var(&b->est));
+    rc_flight_set_incr_var(&b->flight, rc_est_gyro_var(&b->est) * b->period * b->period);
     rc_flight_set_model_var(&b->flight, b->model_var);
     if (b->grip_lead > 0.0f) /* the jaws close on the tick grid, their closing time after the command */
         rc_flight_set_catch_grid(&b->flight, b->period, b->jaw_time[1 - b->holding] > 0.0f

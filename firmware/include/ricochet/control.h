@@ -108,8 +108,7 @@ typedef struct {
     float g;
     float H;                  /* angular momentum about the CoM (running mean of measurements) */
     unsigned nH;
-    rc_joint_t rel;           /* the release state as measured, and its H */
-    float H_rel;
+    rc_joint_t rel;           /* the release state as measured */
     /* correction profile, anchored at release: from (dc, ddc) to df at the catch time T with zero rate, plus
      * bp sin^2(pi t/T) (a mid-flight tuck that changes the spin, not the end); Delta(t) is C1 */
     float dc, ddc, T, df, bp;  /* the solution */
@@ -129,7 +128,7 @@ typedef struct {
     float grid, lead;         /* s: jaws commanded on ticks of this period close lead later, so the catch
                                * happens at lead + a whole number of ticks after release; 0: any time */
     float rate_var;           /* (rad/s)^2: variance of the release rates' estimate (how far H may move them) */
-    float ang_var;            /* rad^2: the angle samples' noise variance (how far the flight's fit may go) */
+    float incr_var;           /* rad^2: noise variance of one tick's theta1 increment (how far the fit may go) */
     float model_var;          /* relative variance of the hanging model's A, C, P, Q (how far the CoM scale may
                                * trust them) */
     /* the flight's own fit of its rotation (flight.c): d theta1 = h dt - b' cos theta2 (2 d theta1 + d theta2)
@@ -138,8 +137,9 @@ typedef struct {
     rc_fly_coef_t rel_k;      /* the model's (the fit's prior) */
     float fitN[6], fitr[3];   /* normal equations (lower triangle) and right-hand side of (h, b', g') */
     unsigned fit_n;           /* samples seen */
-    float w_prev[3], w_acc[3];/* the window's last sample (theta1, theta2, cos theta2) and its integrals */
+    float w_prev[3], w_acc[3];/* the window's last sample (theta1', theta2, cos theta2) and its integrals */
     bool fitted;              /* k and H are the fit's */
+    float H_var;              /* the fit's variance of H */
     /* the CoM's distance from gripper 1 scaled by com_scale: the hanging model fixes P and Q but not the total
      * mass they are divided by (the hanging dynamics do not see it); the flight's inertia ratios do */
     float com_scale;
@@ -158,8 +158,9 @@ void rc_flight_ref(const rc_flight_t *f, const rc_table_t *tab, float t, float *
 void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead);
 /* The release rates' error variance, from the estimator (rc_flight_start assumes them unknown). */
 void rc_flight_set_rate_var(rc_flight_t *f, float var);
-/* The angle samples' noise variance (IMU and encoder together), for the flight's own fit. */
-void rc_flight_set_angle_var(rc_flight_t *f, float var);
+/* The noise variance of one tick's theta1 increment from the rate samples (the gyro's noise times dt^2), for
+ * the flight's own fit. */
+void rc_flight_set_incr_var(rc_flight_t *f, float var);
 /* How well the hanging model's A, C, P, Q are known (relative variance; rc_flight_start assumes the 5 % of a
  * model nobody identified): the CoM scale the flight finds from them weighs against the weighed mass by it. */
 void rc_flight_set_model_var(rc_flight_t *f, float rel_var);

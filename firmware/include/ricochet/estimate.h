@@ -37,6 +37,8 @@ void rc_est_take_rates(rc_est_t *e, const float z[4]);
 float rc_est_rate_var(const rc_est_t *e);
 /* The angle samples' noise variance, rad^2: both channels' running mean squared angle innovations. */
 float rc_est_angle_var(const rc_est_t *e);
+/* The link-a rate sensor's (the gyro's) noise variance per sample, (rad/s)^2. */
+float rc_est_gyro_var(const rc_est_t *e);
 /* The dynamics changed (release: hanging -> flight): the next prediction does not extrapolate the old
  * accelerations. */
 void rc_est_new_dynamics(rc_est_t *e);
