@@ -32,6 +32,7 @@
 #define AGE_MAX 0.05f        /* s: a sample older than this is not predicted forward (sensors_sane flags it) */
 #define ID_EVERY 1.0f        /* s of pumping between identification solves */
 #define ID_APPLY_MIN 0.01f   /* a base parameter this far (relative) from the belief: the belief is wrong */
+#define ID_WAIT_MAX 8.0f     /* s of pumping the first leap waits at most for an identification that says so */
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 
 static const float TAU_MAX = (float)RC_ROBOT_TAU_MAX;
@@ -379,6 +380,22 @@ static void identify(rc_behaviour_t *b)
     b->energy = rc_model_energy(&b->model[b->holding], &b->js);
 }
 
+/* The first leap from rest waits for the identification only when it has something to say: its latest estimate,
+ * trusted or not yet (a pump from rest reaches its energy within about 3.5 s, before the identification has the
+ * rows it trusts), puts a base parameter ID_APPLY_MIN off the belief; then until it is trusted (and applied),
+ * at most ID_WAIT_MAX of pumping. */
+static bool ident_allows(const rc_behaviour_t *b)
+{
+    if (!b->id_apply || b->leaps_done > 0 || b->id_est.ok || b->t - b->t_phase > ID_WAIT_MAX)
+        return true;
+    if (b->id_est.rows == 0)
+        return false;   /* no estimate yet */
+    for (int i = 0; i < 4; i++)
+        if (fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f) >= ID_APPLY_MIN)
+            return false;
+    return true;
+}
+
 static float swing_torque(rc_behaviour_t *b, float e_target, float e_cap)
 {
     if (b->landing)
@@ -557,7 +574,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         identify(b);
         tau = swing_torque(b, b->leap.e_pump, b->e_cap);
         grip_free = jaw_test(b, in, free_grip);
-        if (b->pump.back_extreme && b->pump.at_target) {
+        if (b->pump.back_extreme && b->pump.at_target && ident_allows(b)) {
             float phi, dphi, ddphi;
             rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
             start_blend(b, phi, dphi, BLEND_TB);

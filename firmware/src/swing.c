@@ -3,6 +3,7 @@
 #include <math.h>
 #include "ricochet/control.h"
 #include "ricochet/fmath.h"
+#include "robot_params.h"
 
 float rc_pfl_torque(const rc_dyn_t *d, const rc_joint_t *s, const rc_ref_t *r, const rc_gains_t *g,
                     float *y_out, float *dy_out)
@@ -40,7 +41,25 @@ void rc_pump_cfg_default(rc_pump_cfg_t *c)
     c->eps_min = 0.05f;
     c->kick = 0.6f;
     c->kick_time = 0.6f;
+    c->climb_kick = -1.0f;
+    c->climb_ramp = 0.3f;
+    c->k_climb[0] = 0.0f;
+    c->k_climb[1] = 1.0f;
+    c->b_climb = 0.3f;
     c->e_rest = 0.02f;
+    c->a_climb = 2.5f;
+    c->a_slew = 20.0f;
+    c->t_ahead = 0.05f;
+    c->k_lev = 2.0f;
+    c->a_trim = 1.0f;
+    c->grow = 2.0f;
+    c->reach_margin = 0.2f;
+    c->half_min = 0.3f;
+    c->v_off = 15.0f;
+    c->p1_blend = 0.05f;
+    c->dd_blend = 0.05f;
+    c->a_hold = 0.75f;
+    c->th2_lim = (float)RC_ROBOT_THETA2_MAX - 0.3f;
 }
 
 void rc_pump_reset(rc_pump_t *p, float energy_now)
@@ -51,6 +70,8 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->loss = 0.0f;
     p->prev_p1 = 0.0f;
     p->kick_t = 0.0f;
+    p->kick_dir = 0.0f;
+    p->off_prev = 0.0f;
     p->amp = 0.0f;
     p->peak = 0.0f;
     p->last_peak = 0.0f;
@@ -59,6 +80,17 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->started = false;
     p->back_extreme = false;
     p->at_target = false;
+    p->lev_n[0] = p->lev_n[1] = -1;
+    p->lev_built = 0;
+    p->lev_i = 0;
+    p->lev_dyn.A = p->lev_dyn.B = p->lev_dyn.C = p->lev_dyn.W4 = p->lev_dyn.W5 = p->lev_dyn.g = 0.0f;
+    p->lev = energy_now;
+    p->amp_c = 0.0f;
+    p->dlev = 0.0f;
+    p->climb = false;
+    p->a_half = 0.0f;
+    p->p1f = 0.0f;
+    p->ddlev = 0.0f;
 }
 
 static float clampf(float x, float lo, float hi) { return x > hi ? hi : (x < lo ? lo : x); }
@@ -97,6 +129,61 @@ static void learn(rc_pump_t *p, const rc_pump_cfg_t *c, float e_target)
         p->loss = clampf(p->loss + c->loss_gain * (e_target - level), 0.0f, c->loss_max);
 }
 
+#define LEV_H (3.14159265f / (float)RC_LEV_N)
+#define LEV_NODES (2 * (RC_LEV_N + 1))
+#define LEV_OVER 1.0e3f   /* the level of a swing that goes over the hump */
+
+/* One node of the level tables (sides alternate): a tick's share of building them, three sincos. */
+static void lev_node(rc_pump_t *p, const rc_dyn_t *d)
+{
+    const int sd = p->lev_built & 1, i = p->lev_built >> 1;
+    const float dir = sd ? -1.0f : 1.0f, th = dir * (float)i * LEV_H;
+    float s1, c1, s2, c2, s12, c12;
+    rc_sincosf(th, &s1, &c1);
+    rc_sincosf(p->lev_k * th + p->lev_b, &s2, &c2);
+    rc_sincosf(th + p->lev_k * th + p->lev_b, &s12, &c12);
+    const float m = d->A + 2.0f * d->B * c2 + p->lev_k * (d->C + d->B * c2);   /* p1 = m theta1' on the constraint */
+    const float f = dir * m * d->g * (d->W4 * s1 + d->W5 * s12);                /* dU/d|theta1| */
+    p->lev_v[sd][i] = d->g * (d->W4 * (1.0f - c1) + d->W5 * (1.0f - c12));
+    p->lev_u[sd][i] = i == 0 ? 0.0f : p->lev_u[sd][i - 1] + 0.5f * LEV_H * (p->lev_f[sd] + f);
+    if (p->lev_n[sd] < 0 && i > 0 && p->lev_f[sd] > 0.0f && f <= 0.0f)
+        p->lev_n[sd] = i - 1;   /* the zero dynamics' hump lies between i - 1 and i: beyond, the swing goes over */
+    else if (p->lev_n[sd] < 0 && i == RC_LEV_N)
+        p->lev_n[sd] = RC_LEV_N;
+    p->lev_f[sd] = f;
+    p->lev_built++;
+}
+
+/* The level the swing reaches on the bare constraint from (theta1, p1): on it 1/2 p1^2 + U(theta1) is constant
+ * (p1' = -dV/dtheta1, p1 = m theta1'), so the next extreme, in the direction of p1, is where U equals it; the
+ * level is V there. A shoulder that moves fast keeps p1 and theta1 (the shoulder cannot change p1), so this is
+ * also the level after the offset is taken out. A few table steps a tick (the search starts where it ended). */
+static float lev_of(rc_pump_t *p, float th1, float p1, float *dl_du, float *du_dth)
+{
+    const int a = th1 >= 0.0f ? 0 : 1, sd = p1 >= 0.0f ? 0 : 1, n = p->lev_n[sd];
+    const float x = fabsf(th1) / LEV_H;
+    const int i = (int)x;
+    if (i >= p->lev_n[a] || n < 1)
+        return LEV_OVER;
+    const float ua = p->lev_u[a][i + 1] - p->lev_u[a][i];
+    const float u = p->lev_u[a][i] + (x - (float)i) * ua + 0.5f * p1 * p1;
+    p->lev_here = p->lev_v[a][i] + (x - (float)i) * (p->lev_v[a][i + 1] - p->lev_v[a][i]);
+    *du_dth = (a ? -ua : ua) / LEV_H;
+    const float *tu = p->lev_u[sd], *tv = p->lev_v[sd];
+    if (u >= tu[n])
+        return LEV_OVER;
+    int j = p->lev_i < 0 ? 0 : (p->lev_i > n - 1 ? n - 1 : p->lev_i);
+    while (j < n - 1 && tu[j + 1] < u)
+        j++;
+    while (j > 0 && tu[j] > u)
+        j--;
+    p->lev_i = j;
+    const float du = tu[j + 1] - tu[j];
+    const float fr = du > 0.0f ? clampf((u - tu[j]) / du, 0.0f, 1.0f) : 0.0f;
+    *dl_du = du > 0.0f ? (tv[j + 1] - tv[j]) / du : 0.0f;
+    return tv[j] + fr * (tv[j + 1] - tv[j]);
+}
+
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
                   float e_target, float e_cap, float dt, rc_ref_t *r)
 {
@@ -105,7 +192,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
      * makes theta1' chatter around zero. */
     float d11, d12, d22;
     rc_dyn_mass(d, s->th2, &d11, &d12, &d22);
-    const float p1 = d11 * s->dth1 + d12 * s->dth2;
+    float p1 = d11 * s->dth1 + d12 * s->dth2;
     p->back_extreme = false;
     if (!p->started) {
         p->started = true;
@@ -115,26 +202,88 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         p->loss = 0.0f;
         p->amp = next_amp(p, c, e_target);
         p->at_target = p->amp == 0.0f;
-        if (energy < c->e_rest && e_target > energy)
+        const float k = r->dphi, b = r->phi - r->dphi * s->th1;
+        if (energy < c->e_rest && e_target > energy && c->a_climb > 0.0f && k >= c->k_climb[0] &&
+            k <= c->k_climb[1] && fabsf(b) <= c->b_climb) {
+            /* from rest on a constraint it knows: the climb, started by its own kick */
+            p->climb = true;
+            p->kick_t = c->climb_ramp;
+            p->kick_dir = c->climb_kick;
+            p->amp = 0.0f;
+            p->a_half = c->a_climb;
+            p->p1f = 0.0f;
+        } else if (energy < c->e_rest && e_target > energy) {
             p->kick_t = c->kick_time;
+        }
         p->sgn = 0;
         p->peak = 0.0f;
         p->last_peak = 0.0f;
     }
+    const float e_aim = e_target < e_cap ? e_target : e_cap;
+    bool ready = false;
+    if (p->climb) {
+        if (d->A != p->lev_dyn.A || d->B != p->lev_dyn.B || d->C != p->lev_dyn.C || d->W4 != p->lev_dyn.W4 ||
+            d->W5 != p->lev_dyn.W5 || d->g != p->lev_dyn.g) {
+            /* a new model (the identification's): new tables; the per-half-swing amplitude meanwhile (none) */
+            p->lev_dyn = *d;
+            p->lev_built = 0;
+            p->lev_n[0] = p->lev_n[1] = -1;
+        }
+        if (p->lev_built < LEV_NODES) {
+            if (p->lev_built == 0) {
+                p->lev_k = r->dphi;
+                p->lev_b = r->phi - r->dphi * s->th1;
+            }
+            lev_node(p, d);
+        }
+        ready = p->lev_built >= LEV_NODES;
+        /* p1 from its rate, the gravity torque (known from the angles), the measured p1 only correcting it: the
+         * rates' noise makes false extremes where the climb's shoulder flips */
+        const float dp1 = -d->g * (d->W4 * rc_sinf(s->th1) + d->W5 * rc_sinf(s->th1 + s->th2));
+        p->p1f += dp1 * dt;
+        p->p1f += c->p1_blend * (p1 - p->p1f);
+        p1 = p->p1f;
+        if (ready) {
+            /* where theta1 would be with the shoulder back on the bare constraint: a fast shoulder motion keeps
+             * p1, so theta1 moves by -(d12/d11) dtheta2 (the ratio halfway); the level from there, and its rate
+             * from the state (not differenced: noise), dL/dU (U' theta1_bare' + p1 p1') */
+            const float th2b = p->lev_k * s->th1 + p->lev_b, cm = rc_cosf(0.5f * (s->th2 + th2b));
+            const float rr = (d->C + d->B * cm) / (d->A + 2.0f * d->B * cm);
+            const float den = 1.0f / (1.0f + rr * p->lev_k);
+            float dl_du = 0.0f, du_dth = 0.0f;
+            p->lev = lev_of(p, (s->th1 + rr * (s->th2 - p->lev_b)) * den, p1, &dl_du, &du_dth);
+            const float dl = p->lev < LEV_OVER ? dl_du * (du_dth * (s->dth1 + rr * s->dth2) * den + p1 * dp1) : 0.0f;
+            p->ddlev += c->dd_blend * ((dl - p->dlev) / dt - p->ddlev);
+            p->dlev = dl;
+        }
+    }
     const int sp = p1 > 0.0f ? 1 : (p1 < 0.0f ? -1 : 0);
     /* an extreme: p1 changes sign after a real half-swing (its peak above a threshold: sensor noise near
-     * p1 = 0 must not count as swings) */
+     * p1 = 0 must not count as swings); none while the kick holds */
     const float hyst = c->p_min > c->hyst_rel * p->last_peak ? c->p_min : c->hyst_rel * p->last_peak;
     if (p->sgn == 0) {
         if (fabsf(p1) > c->p_min)
             p->sgn = sp;
-    } else if (sp == -p->sgn && p->peak > hyst) {
-        /* on the constraint theta1' = theta2' = 0 here: E is the swing's level */
+    } else if (sp == -p->sgn && p->peak > hyst && p->kick_dir == 0.0f) {
+        /* on the constraint theta1' = theta2' = 0 here: E is the swing's level (in the climb the shoulder may
+         * still be on its way back: the level is the bare constraint's) */
         p->e_prev = p->e_ext;
-        p->e_ext = energy;
-        if (p->e_prev > c->e_rest)
-            learn(p, c, e_target);
-        p->amp = next_amp(p, c, e_target);
+        p->e_ext = ready && p->lev < LEV_OVER ? p->lev_here : energy;
+        if (p->climb) {
+            /* the next half-swing's largest amplitude: all of it while what it can add (the last half-swing's gain,
+             * grow times) is short of the target (reach_margin above), less as the target lies nearer: the level
+             * is cut accurately only late in a half-swing. The climb's half-swings teach the per-half-swing law
+             * nothing (another amplitude, another law). */
+            const float reach = c->grow * (p->e_ext - p->e_prev);
+            const float need = (1.0f + c->reach_margin) * e_aim - p->e_ext;
+            p->a_half = reach > 0.0f && need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
+            if (p->e_ext > (1.0f - c->reach_margin) * e_aim && p->a_half > c->a_hold)
+                p->a_half = c->a_hold;
+        } else {
+            if (p->e_prev > c->e_rest)
+                learn(p, c, e_target);
+            p->amp = next_amp(p, c, e_target);
+        }
         p->at_target = fabsf(e_target - p->e_ext) <= c->e_tol;
         p->eps = c->eps_rel * p->peak;
         p->last_peak = p->peak;
@@ -146,14 +295,64 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
     if (sp == p->sgn && fabsf(p1) > p->peak)
         p->peak = fabsf(p1);
     p->prev_p1 = p1;
-    float a = p->amp;
-    if (energy > e_cap) /* hard cap: above it, damp, whatever the level estimate says (a circling swing has no extremes) */
-        a = -c->a_damp;
     const float th = rc_tanhf(p1 / (p->eps > c->eps_min ? p->eps : c->eps_min));
-    r->off = a * th;
     r->doff = 0.0f;
     r->ddoff = 0.0f;
-    if (p->kick_t > 0.0f) { /* a smooth shoulder pulse sin^2 that sets a swing going from rest */
+    if (p->kick_dir != 0.0f) {
+        /* from rest: the shoulder steps to kick_dir a_climb (a sin^2 ramp over kick_time) and holds it; the swing
+         * that starts turns at its first extreme towards the step, where the climb's own offset takes the step's
+         * sign: it takes over once it is as large */
+        const float room = c->th2_lim - p->kick_dir * r->phi;
+        const float ak = clampf(c->a_climb, 0.0f, room > 0.0f ? room : 0.0f);
+        float w = 1.0f, dw = 0.0f;
+        if (p->kick_t > 0.0f) {
+            float sx, cx;
+            rc_sincosf(1.5707963f * (1.0f - p->kick_t / c->climb_ramp), &sx, &cx);
+            w = sx * sx;
+            dw = 2.0f * sx * cx * 1.5707963f / c->climb_ramp;
+            p->kick_t -= dt;
+        }
+        if (p->kick_t > 0.0f || th * p->kick_dir < 0.95f * w || !ready) {
+            r->off = p->kick_dir * ak * w;
+            r->doff = p->kick_dir * ak * dw;
+            p->off_prev = r->off;
+            return;
+        }
+        p->kick_dir = 0.0f;
+        p->amp_c = ak;
+    }
+    float a = p->amp;
+    if (ready) {
+        /* the climb: the amplitude from the shortfall of the level the swing would reach with the shoulder back
+         * on the bare constraint, judged ahead by the time the offset takes to return (the level grows fastest
+         * just before the extreme); no more than this half-swing's, nor than keeps k theta1 + b + offset within
+         * th2_lim (the offset's sign is the amplitude's times p1's) */
+        const float ta = c->t_ahead + 0.5f * fabsf(p->off_prev) / c->v_off;
+        const float dd = p->ddlev > 0.0f ? p->ddlev : 0.0f, dl = p->dlev > 0.0f ? p->dlev : 0.0f;
+        const float ahead = p->lev + dl * ta + 0.5f * dd * ta * ta;
+        float want = clampf(c->k_lev * (e_aim - ahead), -c->a_trim, p->a_half);
+        /* on the way down the level dips and recovers whatever the offset does (more of a pumping offset, more
+         * dip): no more amplitude there than it has, or the dip feeds itself */
+        if ((s->th1 >= 0.0f) != (p1 >= 0.0f) && want > p->amp_c)
+            want = p->amp_c;
+        const float room = c->th2_lim - ((want >= 0.0f) == (p1 >= 0.0f) ? r->phi : -r->phi);
+        want = clampf(want, -(room > 0.0f ? room : 0.0f), room > 0.0f ? room : 0.0f);
+        p->amp_c += clampf(want - p->amp_c, -c->a_slew * dt, c->a_slew * dt);
+        a = p->amp_c;
+    }
+    /* hard cap: above it, damp, whatever the level estimate says (a circling swing has no extremes). The climb's
+     * cap is on the level (LEV_OVER past the hump): the energy itself then holds the joules of the shoulder's own
+     * flip, which it gives back */
+    if ((ready ? p->lev : energy) > e_cap && a > -c->a_damp)
+        a = -c->a_damp;
+    r->off = a * th;
+    if (p->climb) { /* the climb's offset moves at most v_off (its flips are large); the reference stays within
+                     * +-th2_lim */
+        r->off = clampf(r->off, p->off_prev - c->v_off * dt, p->off_prev + c->v_off * dt);
+        r->off = clampf(r->off, -c->th2_lim - r->phi, c->th2_lim - r->phi);
+    }
+    p->off_prev = r->off;
+    if (!p->climb && p->kick_t > 0.0f) { /* a smooth shoulder pulse sin^2 that sets a swing going from rest */
         const float ph = 3.14159265f * (1.0f - p->kick_t / c->kick_time);
         const float w = 3.14159265f / c->kick_time;
         r->off += c->kick * rc_sinf(ph) * rc_sinf(ph);

@@ -62,7 +62,9 @@ def test_the_figures_of_a_synthetic_traverse(tmp_path):
     assert w["positive_J"] == pytest.approx(12 / math.pi + 6, abs=5e-3)
     assert w["negative_J"] == pytest.approx(12 / math.pi + 4, abs=5e-3)
     assert w["abs_J"] == pytest.approx(24 / math.pi + 10, abs=5e-3)
-    assert w["net_J"] == pytest.approx(2.0, abs=5e-3)
+    # the torque counts as held over the tick that ends at its row (the SIL's): for these continuous signals that
+    # is first order in the 1 ms step, 8e-3 J over the 10 s
+    assert w["net_J"] == pytest.approx(2.0, abs=1e-2)
     assert m["shoulder_work_J_per_m"]["abs_J"] == pytest.approx((24 / math.pi + 10) / 6.5, abs=1e-3)
     assert m["shoulder_work_J_per_m"]["positive_J"] == pytest.approx((12 / math.pi + 6) / 6.5, abs=1e-3)
     # per leap: on the bar 3.0 s (from the start) and 3.5 s (from the catch at 3.5 s), release to release 4.0 s

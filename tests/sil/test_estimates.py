@@ -78,7 +78,9 @@ def test_the_summary_reports_what_the_identification_found_not_the_belief(sil_bi
         assert abs(ident[k] / plant[k] - 1) < 0.005, (k, ident[k], plant[k])
     for k in ("C", "Q"):   # link b is as robot.json says
         assert abs(ident[k] / plant[k] - 1) < 0.01, (k, ident[k], plant[k])
-    assert abs(ident["robot"]["lc1"] - 0.55) < 0.005 and abs(ident["robot"]["I1"] - 0.1) < 0.005, ident["robot"]
+    # lc1 = (P - m2 l1) / m1: P within 0.5 % is lc1 within 0.0078 m (the pump from rest climbs in 3.5 s now: P
+    # +0.33 %, lc1 +5.2 mm; the 17 s pump before it left P +0.1 %)
+    assert abs(ident["robot"]["lc1"] - 0.55) < 0.008 and abs(ident["robot"]["I1"] - 0.1) < 0.005, ident["robot"]
 
 
 def test_before_any_solve_the_estimate_is_empty(sil_bin, tmp_path):

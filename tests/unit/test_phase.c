@@ -656,6 +656,7 @@ static void test_planner_plans_fly(void **st)
         assert_true(run_until(&L, RC_PHASE_TAKEOFF, 40000));
         const double pump_s = (L.tick - t0) * 1e-3;
         assert_true(run_until(&L, RC_PHASE_FLIGHT, 5000));
+        const double release_s = (L.tick - t0) * 1e-3;
         float rel[4];
         memcpy(rel, L.tel.release_err, sizeof rel);
         assert_true(run_until(&L, RC_PHASE_SWING, 3000));
@@ -666,15 +667,62 @@ static void test_planner_plans_fly(void **st)
             assert_int_equal(L.beh.fault, RC_FAULT_NONE);
             if (fabs((double)L.tel.tau) > peak_land) peak_land = fabs((double)L.tel.tau);
         }
-        printf("d=%.1f h=%+.1f e_pump %.1f J: pumped %.1f s, release err (%+.4f %+.4f %+.3f %+.3f), correction "
+        printf("d=%.1f h=%+.1f e_pump %.1f J: pumped %.2f s, released %.2f s after arming, release err (%+.4f %+.4f %+.3f %+.3f), correction "
                "%.3f rad, closed at %.1f mm (predicted miss %.1f mm), landing peak %.1f N m\n", (double)p.d,
-               (double)p.h, (double)p.e_pump, pump_s, (double)rel[0], (double)rel[1], (double)rel[2],
+               (double)p.h, (double)p.e_pump, pump_s, release_s, (double)rel[0], (double)rel[1], (double)rel[2],
                (double)rel[3], corr, 1e3 * close, 1e3 * pred, peak_land);
         assert_int_equal(L.sim.catches, 1);
         assert_true(close <= 0.02 && pred < 0.005);
-        assert_true(pump_s < 40.0);
+        /* from rest: the climb, then the take-off's swing to the release; with the IMU's 0.3 s of calibration
+         * (rc_config_t.imu_cal, none here) the first release within 5 s of starting at rest */
+        assert_true(pump_s <= 3.6);
+        assert_true(release_s <= 4.7);
         assert_int_equal(L.beh.holding, RC_GRIP_B);
     }
+}
+
+/* The first leap from rest waits for the identification only when it says the belief is off: on the robot the
+ * belief describes it takes off at the climb's first chance; on one whose link a is heavier towards the shoulder
+ * (lc1 0.55 m, I1 0.1 kg m^2: A +4.1 %, P +3.3 %) it pumps on until the estimate is trusted, and flies it. */
+static void test_first_leap_waits_for_the_identification(void **st)
+{
+    (void)st;
+    const unsigned c = 3; /* d = 6 m, h = 0 */
+    static rc_plan_t p;
+    memset(&p, 0, sizeof p);
+    p.plan_id = 200; p.n_takeoff = (uint8_t)PLANS[c].nto; p.n_flight = (uint8_t)PLANS[c].nfl;
+    p.flags = RC_PLAN_FLAG_C1;
+    p.d = PLANS[c].d; p.h = PLANS[c].h; p.k = PLANS[c].k; p.b = PLANS[c].b; p.e_pump = PLANS[c].e_pump;
+    p.theta1_to = PLANS[c].theta1_to; p.theta10 = PLANS[c].theta10; p.theta20 = PLANS[c].theta20;
+    p.dtheta10 = PLANS[c].dtheta10; p.dtheta20 = PLANS[c].dtheta20; p.theta1f = PLANS[c].theta1f;
+    p.theta2f = PLANS[c].theta2f; p.tf = PLANS[c].tf;
+    memcpy(p.to_theta2, PLANS[c].to_y, sizeof p.to_theta2);
+    memcpy(p.to_slope, PLANS[c].to_m, sizeof p.to_slope);
+    memcpy(p.fl_theta2, PLANS[c].fl_y, sizeof p.fl_theta2);
+    memcpy(p.fl_dtheta2, PLANS[c].fl_m, sizeof p.fl_dtheta2);
+    double pump_s[2];
+    for (int heavy = 0; heavy < 2; heavy++) {
+        static loop_t L;
+        loop_init(&L);
+        L.beh.id_apply = true;
+        if (heavy) {
+            L.sim.par[0].lc1 = 0.55;
+            L.sim.par[0].I1 = 0.1;
+        }
+        sim_add_bar(&L.sim, p.d, p.h);
+        run_for(&L, 300);
+        L.armed = &p;
+        const long t0 = L.tick;
+        assert_true(run_until(&L, RC_PHASE_TAKEOFF, 40000));
+        pump_s[heavy] = (L.tick - t0) * 1e-3;
+        printf("%s: pumped %.2f s; identification %s, %s, %d rows, P %.4f (belief %.4f)\n",
+               heavy ? "link a heavier" : "the belief's robot", pump_s[heavy],
+               L.beh.id_est.ok ? "trusted" : "not trusted", L.beh.id_applied ? "applied" : "not applied",
+               L.beh.id_est.rows, (double)L.beh.id_est.x[2], (double)L.beh.ident.prior[2]);
+        assert_true(heavy ? L.beh.id_applied : !L.beh.id_applied);
+    }
+    assert_true(pump_s[0] <= 3.6);
+    assert_true(pump_s[1] > pump_s[0] + 1.0 && pump_s[1] < 16.0);
 }
 
 int main(void)
@@ -682,6 +730,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_two_leaps_bar_to_bar),
         cmocka_unit_test(test_planner_plans_fly),
+        cmocka_unit_test(test_first_leap_waits_for_the_identification),
         cmocka_unit_test(test_sensor_fault_and_abort),
         cmocka_unit_test(test_overrun_fault),
         cmocka_unit_test(test_saturation_fault),

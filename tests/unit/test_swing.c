@@ -1,6 +1,7 @@
 /* test_swing.c: hanging control against the reduced-model plant: PFL drives y to zero, the pump reaches its
- * target from rest within the cap and the actuator limits (time reported), damping, tables at their edges,
- * the handover blend, the landing law. */
+ * target from rest within the cap and the actuator limits (the climb within 3.6 s, the per-half-swing law),
+ * against bar friction, sensor noise and a robot that is not the belief, damping, tables at their edges, the
+ * handover blend, the landing law. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -94,6 +95,10 @@ static void test_pfl_curved_constraint(void **st)
 
 typedef struct {
     double t_reach, e_final, e_max, tau_max, rate_max, th2_max;
+    double lev_max;   /* the climb's level (the energy the swing reaches on the bare constraint), its highest */
+    double sat_max;   /* s: the longest stretch of torque at the actuator's limit */
+    double th1_max;   /* rad: the largest |theta1| (the bar's hump is above 2.8 rad on the constraints here) */
+    double e_after;   /* the energy at the extreme after the target's, the shoulder on the bare constraint */
 } pump_result_t;
 
 /* Deterministic sensor noise (uniform, +-amplitude) for the robustness cases. */
@@ -105,15 +110,32 @@ static float noise(float amp)
 }
 
 static float noise_ang, noise_rate;
-static double th1_max;
 static double bar_c;          /* the plant's friction at the bar, N m s/rad */
 static float loss_max = -1.0f; /* >= 0: overrides the pump's largest believed loss */
+static bool no_climb;          /* the per-half-swing law from rest (the climb off) */
+static float con_k = 0.5f, con_b = 0.0f; /* the swing's constraint theta2 = k theta1 + b */
+static double plant_m2 = 1.0, plant_lc1 = 1.0; /* the plant's link-2 mass and inertia, and lc1, against the belief */
+
+/* Each pump test starts from the nominal case (a failed test leaves its settings behind otherwise). */
+static void pump_defaults(void)
+{
+    noise_ang = noise_rate = 0.0f;
+    bar_c = 0.0;
+    loss_max = -1.0f;
+    no_climb = false;
+    con_k = 0.5f;
+    con_b = 0.0f;
+    plant_m2 = plant_lc1 = 1.0;
+}
 
 static pump_result_t pump_from_rest(float e_target, float e_cap)
 {
     acrobot_sim_t s;
     sim_init(&s);
     s.bar_viscous = bar_c;
+    s.par[0].m2 *= plant_m2;
+    s.par[0].I2 *= plant_m2;
+    s.par[0].lc1 *= plant_lc1;
     rc_model_t m;
     rc_model_init(&m, false);
     const rc_gains_t g = {400.0f, 40.0f};
@@ -121,66 +143,133 @@ static pump_result_t pump_from_rest(float e_target, float e_cap)
     rc_pump_cfg_default(&c);
     if (loss_max >= 0.0f)
         c.loss_max = loss_max;
+    if (no_climb)
+        c.a_climb = 0.0f;
     rc_pump_t p;
     rc_pump_reset(&p, 0.0f);
-    pump_result_t res = {-1, 0, 0, 0, 0, 0};
-    th1_max = 0;
+    pump_result_t res = {-1, 0, 0, 0, 0, 0, 0, 0, 0, -1};
+    double sat = 0.0;
+    int after = -1; /* ticks since the target was reached (then the shoulder holds the bare constraint) */
     for (int i = 0; i < 60000; i++) {
         rc_joint_t j = joints(&s);
-        if (fabs(s.th1) > th1_max) th1_max = fabs(s.th1);
+        if (fabs(s.th1) > res.th1_max) res.th1_max = fabs(s.th1);
         j.th1 += noise(noise_ang); j.th2 += noise(noise_ang);
         j.dth1 += noise(noise_rate); j.dth2 += noise(noise_rate);
         const float e = rc_model_energy(&m, &j);
-        rc_ref_t r = {0.5f * j.th1, 0.5f, 0, 0, 0, 0};
-        rc_pump_step(&p, &c, &m.hang, &j, e, e_target, e_cap, 1e-3f, &r);
+        rc_ref_t r = {con_k * j.th1 + con_b, con_k, 0, 0, 0, 0};
         rc_outputs_t o = {0};
         o.grip_close[0] = true;
+        if (after >= 0) {
+            /* after the target: the bare constraint to the next extreme, whose energy is the swing's level there */
+            float d11, d12, d22;
+            rc_dyn_mass(&m.hang, j.th2, &d11, &d12, &d22);
+            const double p1 = (double)d11 * s.dth1 + (double)d12 * s.dth2;
+            if (after > 200 && p1 < 0.0) { /* the front extreme after the back one of the target */
+                res.e_after = sim_energy(&s);
+                break;
+            }
+            o.tau = clamp_tau(rc_pfl_torque(&m.hang, &j, &r, &g, 0, 0));
+            sim_step(&s, &o, 1e-3, 4);
+            after++;
+            continue;
+        }
+        rc_pump_step(&p, &c, &m.hang, &j, e, e_target, e_cap, 1e-3f, &r);
         o.tau = clamp_tau(rc_pfl_torque(&m.hang, &j, &r, &g, 0, 0));
         if (fabs((double)o.tau) > res.tau_max) res.tau_max = fabs((double)o.tau);
+        sat = fabs((double)o.tau) >= RC_ROBOT_TAU_MAX ? sat + 1e-3 : 0.0;
+        if (sat > res.sat_max) res.sat_max = sat;
         if (fabs((double)j.dth2) > res.rate_max) res.rate_max = fabs((double)j.dth2);
         if (fabs((double)j.th2) > res.th2_max) res.th2_max = fabs((double)j.th2);
         if ((double)e > res.e_max) res.e_max = e;
+        if (p.climb && p.lev_built > 0 && (double)p.lev > res.lev_max) res.lev_max = p.lev;
         if (p.back_extreme && p.at_target && res.t_reach < 0) {
             res.t_reach = i * 1e-3;
             res.e_final = p.e_ext;
-            break;
+            after = 0;
         }
         sim_step(&s, &o, 1e-3, 4);
     }
     return res;
 }
 
-/* From hanging at rest to the target at a back extreme (where take-off starts), across the take-off range. */
+/* The limits every pump from rest keeps: the actuator's torque, never at its limit for long (a fault after
+ * sat_time_max, 0.2 s), the shoulder's rate and range, no swing over the bar. */
+static void assert_limits(const pump_result_t *r)
+{
+    assert_true(r->tau_max <= RC_ROBOT_TAU_MAX);
+    assert_true(r->sat_max < 0.1);
+    assert_true(r->rate_max <= RC_ROBOT_RATE_MAX);
+    assert_true(r->th2_max <= RC_ROBOT_THETA2_MAX);
+    assert_true(r->th1_max < 2.8);
+}
+
+/* From hanging at rest to the target at a back extreme (where take-off starts), across the take-off range, every
+ * half joule from 8 J to the most the firmware accepts (phase.c: 0.97 of the highest swing below the bar on this
+ * constraint, the cap at most 0.99 of it; a target above that swing can only be met by going over the bar). The
+ * climb gets there at the third extreme, within 3.6 s: with the take-off's second (about 1 s) and the IMU's
+ * calibration (0.3 s), the first release within 5 s of starting at rest. The level it reaches is the swing's: on
+ * the bare constraint the next extreme's energy is within 0.3 J of it. The climb's cap is on the level; the
+ * energy itself holds the joules of the shoulder's fast flips (printed), which it gives back. */
 static void test_pump_reaches_target(void **st)
 {
     (void)st;
-    /* up to the most the firmware accepts (phase.c: 0.97 of the highest swing below the bar on this constraint,
-     * the cap at most 0.99 of it); a target above that swing can only be met by going over the bar */
+    pump_defaults();
+    rc_model_t mb;
+    rc_model_init(&mb, false);
+    const float barrier = rc_swing_barrier(&mb, 0.5f, 0.0f);
+    double t_worst = 0.0;
+    for (float et = 8.0f; et < 0.97f * barrier + 0.5f; et += 0.5f) {
+        if (et > 0.97f * barrier)
+            et = 0.97f * barrier;
+        const float cap = et + 0.1f * et < 0.99f * barrier ? et + 0.1f * et : 0.99f * barrier;
+        const pump_result_t r = pump_from_rest(et, cap);
+        printf("pump to %.2f J: reached %.3f J at %.2f s (%.3f J at the next extreme); peak level %.2f J (cap %.2f), "
+               "energy %.1f J, |tau| %.1f N m (at the limit %.3f s), |theta2'| %.1f rad/s, |theta2| %.0f deg, "
+               "|theta1| %.2f rad\n", (double)et, r.e_final, r.t_reach, r.e_after, r.lev_max, (double)cap, r.e_max,
+               r.tau_max, r.sat_max, r.rate_max, r.th2_max * 180 / 3.14159265, r.th1_max);
+        assert_true(r.t_reach > 0 && r.t_reach <= 3.6);
+        near(r.e_final, et, 0.15 + 1e-3);
+        near(r.e_after, et, 0.3);
+        assert_true(r.lev_max <= (double)cap);
+        assert_limits(&r);
+        t_worst = r.t_reach > t_worst ? r.t_reach : t_worst;
+    }
+    printf("climb: worst %.2f s\n", t_worst);
+}
+
+/* The per-half-swing law (the pump from a swing, after a catch; the climb off) still reaches its targets from rest
+ * within the limits, as before the climb (12-17 s). */
+static void test_pump_per_half_swing(void **st)
+{
+    (void)st;
+    pump_defaults();
     rc_model_t mb;
     rc_model_init(&mb, false);
     const float barrier = rc_swing_barrier(&mb, 0.5f, 0.0f);
     const float targets[] = {8.0f, 15.0f, 22.0f, 28.0f, 31.0f, 34.0f, 0.97f * barrier};
+    no_climb = true;
     for (unsigned i = 0; i < sizeof targets / sizeof targets[0]; i++) {
         const float et = targets[i], cap = et + 0.1f * et < 0.99f * barrier ? et + 0.1f * et : 0.99f * barrier;
         const pump_result_t r = pump_from_rest(et, cap);
-        printf("pump to %.0f J: reached %.3f J at %.2f s; peak energy %.2f J (cap %.1f), |tau| %.1f N m, "
+        printf("per half-swing to %.2f J: reached %.3f J at %.2f s; peak energy %.2f J (cap %.1f), |tau| %.1f N m, "
                "|theta2'| %.1f rad/s, |theta2| %.0f deg\n", (double)et, r.e_final, r.t_reach, r.e_max, (double)cap,
                r.tau_max, r.rate_max, r.th2_max * 180 / 3.14159265);
         assert_true(r.t_reach > 0 && r.t_reach < 40.0);
         near(r.e_final, et, 0.15 + 1e-3);
         assert_true(r.e_max <= (double)cap);
-        assert_true(r.tau_max <= RC_ROBOT_TAU_MAX);
-        assert_true(r.rate_max <= RC_ROBOT_RATE_MAX);
-        assert_true(r.th2_max <= RC_ROBOT_THETA2_MAX);
+        assert_limits(&r);
     }
+    no_climb = false;
 }
 
-/* Friction at the bar, which no shoulder torque cancels, takes energy every half-swing: the pump learns that
- * loss and still meets its target (a pump that only learns its gain stalls short of it, where a small
- * amplitude's growth just covers the loss). Up to 2.5x the realistic profile's 0.02 N m s/rad. */
+/* Friction at the bar, which no shoulder torque cancels, takes energy every half-swing. The climb's level is
+ * measured, so it pays what the bar takes as it goes: within 3.6 s still, up to 2.5x the realistic profile's
+ * 0.02 N m s/rad. The per-half-swing law learns that loss; without the loss term it stalls short of the target,
+ * where a small amplitude's growth just covers the loss. */
 static void test_pump_against_bar_friction(void **st)
 {
     (void)st;
+    pump_defaults();
     const double cs[] = {0.01, 0.02, 0.05};
     const float targets[] = {15.0f, 28.0f, 34.0f};
     for (unsigned i = 0; i < 3; i++)
@@ -188,27 +277,40 @@ static void test_pump_against_bar_friction(void **st)
             bar_c = cs[i];
             const float et = targets[j], cap = et + 0.1f * et;
             const pump_result_t r = pump_from_rest(et, cap);
-            printf("bar friction %.2f N m s/rad, pump to %.0f J: reached %.3f J at %.2f s, peak %.2f J\n", cs[i],
-                   (double)et, r.e_final, r.t_reach, r.e_max);
-            assert_true(r.t_reach > 0 && r.t_reach < 40.0);
+            printf("bar friction %.2f N m s/rad, pump to %.0f J: reached %.3f J at %.2f s (%.3f J at the next "
+                   "extreme, the bar's friction in between), peak level %.2f J\n", cs[i], (double)et, r.e_final,
+                   r.t_reach, r.e_after, r.lev_max);
+            assert_true(r.t_reach > 0 && r.t_reach <= 3.6);
             near(r.e_final, et, 0.15 + 1e-3);
-            assert_true(r.e_max <= (double)cap);
+            assert_true(r.lev_max <= (double)cap);
+            assert_limits(&r);
+            no_climb = true;
+            const pump_result_t h = pump_from_rest(et, cap);
+            no_climb = false;
+            printf("  per half-swing: reached %.3f J at %.2f s, peak %.2f J\n", h.e_final, h.t_reach, h.e_max);
+            assert_true(h.t_reach > 0 && h.t_reach < 40.0);
+            near(h.e_final, et, 0.15 + 1e-3);
+            assert_true(h.e_max <= (double)cap);
         }
-    /* the same pump believing in no loss stalls */
+    /* the per-half-swing law believing in no loss stalls */
     bar_c = 0.02;
     loss_max = 0.0f;
+    no_climb = true;
     const pump_result_t r0 = pump_from_rest(34.0f, 37.4f);
+    no_climb = false;
     loss_max = -1.0f;
     bar_c = 0.0;
     printf("without the loss term: %s\n", r0.t_reach < 0 ? "never reached 34 J in 60 s" : "reached");
     assert_true(r0.t_reach < 0);
 }
 
-/* With sensor noise the pump still finds its extremes (no chatter at p1 = 0) and never goes over the bar:
- * the highest swing below the bar on theta2 = theta1/2 (rc_swing_barrier), 0.95 of it as the planner does. */
+/* With sensor noise the pump still finds its extremes (no chatter at p1 = 0: the climb's p1 follows its
+ * gravity-torque rate) and never goes over the bar: the highest swing below the bar on theta2 = theta1/2
+ * (rc_swing_barrier), 0.95 of it as the planner does. */
 static void test_pump_with_noise(void **st)
 {
     (void)st;
+    pump_defaults();
     rc_model_t m;
     rc_model_init(&m, false);
     const float barrier = rc_swing_barrier(&m, 0.5f, 0.0f);
@@ -216,12 +318,71 @@ static void test_pump_with_noise(void **st)
     noise_ang = 0.002f;
     noise_rate = 0.05f;
     const pump_result_t r = pump_from_rest(et, cap);
+    no_climb = true;
+    const pump_result_t h = pump_from_rest(et, cap);
+    no_climb = false;
     noise_ang = noise_rate = 0.0f;
-    printf("barrier %.2f J; with noise (2 mrad, 0.05 rad/s) to %.2f J: %.3f J at %.2f s, peak %.2f J, max |theta1| "
-           "%.2f rad\n", (double)barrier, (double)et, r.e_final, r.t_reach, r.e_max, th1_max);
-    assert_true(r.t_reach > 0 && r.t_reach < 40.0);
-    assert_true(th1_max < 3.14159);
-    assert_true(r.e_max < (double)barrier);
+    printf("barrier %.2f J; with noise (2 mrad, 0.05 rad/s) to %.2f J: %.3f J at %.2f s (%.3f J at the next "
+           "extreme), peak level %.2f J, max |theta1| %.2f rad; per half-swing %.3f J at %.2f s, peak %.2f J, max "
+           "|theta1| %.2f rad\n", (double)barrier, (double)et, r.e_final, r.t_reach, r.e_after, r.lev_max, r.th1_max,
+           h.e_final, h.t_reach, h.e_max, h.th1_max);
+    assert_true(r.t_reach > 0 && r.t_reach <= 3.6);
+    near(r.e_final, et, 0.15 + 1e-3);
+    assert_true(r.lev_max < (double)barrier);
+    assert_limits(&r);
+    assert_true(h.t_reach > 0 && h.t_reach < 40.0);
+    assert_true(h.th1_max < 3.14159);
+    assert_true(h.e_max < (double)barrier);
+}
+
+/* A robot that is not the belief (link 2 +-10 % in mass and inertia, lc1 +-5 %) and constraints around the
+ * planner's (k 0.3..1, b +-0.2): the climb never takes the swing over the bar, and reaches every target, within
+ * 3.6 s on the planner's constraint, within 9 s on the others (a miss at the third extreme costs a period). Outside
+ * the constraints it knows (k < 0 or > 1, |b| > 0.3) the per-half-swing law pumps. */
+static void test_pump_climb_robust(void **st)
+{
+    (void)st;
+    pump_defaults();
+    static const double plants[][2] = {{1.1, 1.0}, {0.9, 1.0}, {1.0, 1.05}, {1.0, 0.95}, {1.05, 0.97}};
+    for (unsigned i = 0; i < sizeof plants / sizeof plants[0]; i++) {
+        plant_m2 = plants[i][0];
+        plant_lc1 = plants[i][1];
+        for (float et = 8.0f; et <= 34.0f; et += 2.0f) {
+            const pump_result_t r = pump_from_rest(et, 1.1f * et);
+            if (!(r.t_reach > 0 && r.t_reach <= 3.6))
+                printf("plant m2 x %.2f, lc1 x %.2f, to %.0f J: %.2f s\n", plants[i][0], plants[i][1], (double)et,
+                       r.t_reach);
+            assert_true(r.t_reach > 0 && r.t_reach <= 3.6);
+            near(r.e_final, et, 0.15 + 1e-3);
+            assert_limits(&r);
+        }
+    }
+    plant_m2 = plant_lc1 = 1.0;
+    static const float kb[][2] = {{0.3f, 0.0f}, {0.4f, 0.0f}, {0.6f, 0.0f}, {0.8f, 0.0f}, {1.0f, 0.0f},
+                                  {0.5f, 0.2f}, {0.5f, -0.2f}, {0.0f, 0.0f}};
+    rc_model_t mb;
+    rc_model_init(&mb, false);
+    for (unsigned i = 0; i < sizeof kb / sizeof kb[0]; i++) {
+        con_k = kb[i][0];
+        con_b = kb[i][1];
+        const float barrier = rc_swing_barrier(&mb, con_k, con_b);
+        double worst = 0.0, th1 = 0.0;
+        for (float et = 8.0f; et < 0.95f * barrier; et += 3.0f) {
+            const float cap = et + 0.1f * et < 0.99f * barrier ? et + 0.1f * et : 0.99f * barrier;
+            const pump_result_t r = pump_from_rest(et, cap);
+            worst = r.t_reach < 0 || r.t_reach > worst ? (r.t_reach < 0 ? 99.0 : r.t_reach) : worst;
+            th1 = r.th1_max > th1 ? r.th1_max : th1;
+            assert_true(r.t_reach > 0 && r.t_reach < 9.0);
+            near(r.e_final, et, 0.15 + 1e-3);
+            assert_true(r.th1_max < 2.9);
+            assert_true(r.tau_max <= RC_ROBOT_TAU_MAX && r.rate_max <= RC_ROBOT_RATE_MAX);
+            assert_true(r.th2_max <= RC_ROBOT_THETA2_MAX);
+        }
+        printf("constraint k %.1f, b %+.1f (barrier %.2f J): worst %.2f s, max |theta1| %.2f rad\n", (double)con_k,
+               (double)con_b, (double)barrier, worst, th1);
+    }
+    con_k = 0.5f;
+    con_b = 0.0f;
 }
 
 /* The barrier (stepped cosines) equals the same 48-sample maximum of rc_model_potential, for several
@@ -249,14 +410,22 @@ static void test_barrier_matches_potential(void **st)
     }
 }
 
-/* The cap holds even when the target is set above it. */
+/* The cap holds even when the target is set above it: the climb aims at the cap, and its level (the energy the
+ * swing reaches) stays below it, the swing never over the bar; so does the per-half-swing law's energy. */
 static void test_pump_cap(void **st)
 {
     (void)st;
+    pump_defaults();
     const pump_result_t r = pump_from_rest(60.0f, 30.0f);
-    printf("target 60 J, cap 30 J: peak energy %.2f J\n", r.e_max);
-    assert_true(r.t_reach < 0); /* never at the target */
-    assert_true(r.e_max <= 30.0 + 3.5); /* the cap stops the pumping; a swing's energy wobbles ~5 % inside it */
+    no_climb = true;
+    const pump_result_t h = pump_from_rest(60.0f, 30.0f);
+    no_climb = false;
+    printf("target 60 J, cap 30 J: climb's peak level %.2f J, max |theta1| %.2f rad; per half-swing peak energy "
+           "%.2f J\n", r.lev_max, r.th1_max, h.e_max);
+    assert_true(r.t_reach < 0 && h.t_reach < 0); /* never at the target */
+    assert_true(r.lev_max <= 30.0 + 1.0);
+    assert_true(r.th1_max < 2.8);
+    assert_true(h.e_max <= 30.0 + 3.5); /* the cap stops the pumping; a swing's energy wobbles ~5 % inside it */
 }
 
 /* Damping: from a big swing to rest (the landing and the safe swing). */
@@ -444,6 +613,8 @@ int main(void)
         cmocka_unit_test(test_barrier_matches_potential),
         cmocka_unit_test(test_pump_with_noise),
         cmocka_unit_test(test_pump_against_bar_friction),
+        cmocka_unit_test(test_pump_per_half_swing),
+        cmocka_unit_test(test_pump_climb_robust),
         cmocka_unit_test(test_pump_damps),
         cmocka_unit_test(test_land_removes_energy),
         cmocka_unit_test(test_land_periodic_bounded),

@@ -45,12 +45,32 @@ typedef struct {
     float e_tol;      /* J: the target counts as reached within this */
     float eps_rel;    /* width of the tanh as a fraction of the last half-swing's peak |p1| */
     float eps_min;    /* smallest width (swings from near rest), kg m^2/s */
-    float kick;       /* rad: shoulder offset that starts a swing from rest */
+    float kick;       /* rad: shoulder offset that starts a swing from rest (the per-half-swing law) */
     float kick_time;  /* s */
     float e_rest;     /* J: below this the robot counts as at rest (the kick is needed) */
     float p_min;      /* kg m^2/s: smallest |p1| peak that counts as a half-swing */
     float hyst_rel;   /* a half-swing counts once its |p1| peak exceeds this fraction of the previous one's */
+    /* the climb (a target above the swing): the amplitude follows the level the swing would reach on the bare
+     * constraint from where it is now (rc_pump_t.lev), not a per-half-swing growth model */
+    float a_climb;    /* rad: largest amplitude of the climb (0: no climb) */
+    float climb_kick; /* +-1: direction of the climb's kick, a step of the shoulder to a_climb */
+    float climb_ramp; /* s: the step's ramp */
+    float k_climb[2], b_climb; /* the constraints the climb is for: k within k_climb, |b| <= b_climb */
+    float k_lev;      /* rad/J: on the way up, amplitude per joule of the level's shortfall */
+    float a_trim;     /* rad: the largest damping amplitude of the climb */
+    float grow;       /* a half-swing of the climb reaches about this times the last one's gain */
+    float reach_margin; /* its amplitude aims at a reach this fraction above the target */
+    float half_min;   /* fraction of a_climb: the least amplitude of a climb's half-swing */
+    float a_slew;     /* rad/s: the climb's amplitude changes at most this fast (no reference step) */
+    float t_ahead;    /* s: the level is judged this far ahead (besides the offset's own return) */
+    float v_off;      /* rad/s: the climb's offset changes at most this fast */
+    float p1_blend;   /* per tick: the share of the measured p1 in the climb's p1 (the rest its gravity-torque rate) */
+    float dd_blend;   /* per tick: filter of the level's second rate */
+    float a_hold;     /* rad: the climb's largest amplitude once the last extreme was within reach_margin of the target */
+    float th2_lim;    /* rad: the climb keeps k theta1 + b + offset within +-th2_lim */
 } rc_pump_cfg_t;
+
+#define RC_LEV_N 32   /* nodes a side of the level tables, pi / RC_LEV_N apart */
 
 typedef struct {
     float e_ext;      /* energy at the last extreme of the swing (p1 = 0): the swing's energy level */
@@ -58,7 +78,8 @@ typedef struct {
     float gain;       /* learned growth per half-swing per rad of amplitude */
     float loss;       /* J: learned energy lost per half-swing to friction the pump cannot see (bar, joints) */
     float prev_p1;    /* previous p1 (momentum about the bar) */
-    float kick_t;     /* time left of the kick, s */
+    float kick_t;     /* time left of the kick's ramp, s */
+    float kick_dir;   /* the kick's direction (+-1) while it holds, 0 otherwise */
     float amp;        /* amplitude in use (changes only at an extreme, where tanh ~ 0) */
     float peak, eps;  /* peak |p1| of this half-swing; tanh width from the previous one */
     float last_peak;  /* peak |p1| of the previous half-swing */
@@ -66,12 +87,32 @@ typedef struct {
     bool started;
     bool back_extreme;/* this tick: p1 crossed 0 upwards with theta1 < 0 */
     bool at_target;   /* the last extreme was within e_tol of the target */
+    /* the level tables of the constraint theta2 = k theta1 + b, side 0 theta1 >= 0, side 1 theta1 <= 0, node i at
+     * |theta1| = i pi / RC_LEV_N: U = int_0^theta1 m(s) dV/dtheta1 ds (m = d11 + k d12, so 1/2 p1^2 + U is
+     * constant on the constraint) and the potential V; built a node a tick (lev_built of 2 (RC_LEV_N + 1)) */
+    float lev_u[2][RC_LEV_N + 1], lev_v[2][RC_LEV_N + 1];
+    float lev_f[2];   /* dU/d|theta1| at the last node built a side */
+    float lev_k, lev_b;
+    rc_dyn_t lev_dyn; /* the dynamics they were built for */
+    int lev_n[2];     /* last node a side before the hump of the zero dynamics (-1: not reached yet) */
+    int lev_built;
+    int lev_i;        /* the predicted extreme's node last tick (where the search starts) */
+    float lev;        /* the level the swing would reach on the bare constraint from this tick's state */
+    float lev_here;   /* the potential where it is (on the bare constraint): the level at an extreme */
+    float amp_c;      /* amplitude of the climb in use */
+    float dlev;       /* rate of lev, J/s */
+    float ddlev;      /* its rate (filtered), J/s^2 */
+    float a_half;     /* rad: the climb's largest amplitude in this half-swing */
+    float p1f;        /* the climb's p1, kg m^2/s */
+    bool climb;       /* the climb (from rest) rather than the per-half-swing law */
+    float off_prev;   /* the offset of the last tick */
 } rc_pump_t;
 
 void rc_pump_cfg_default(rc_pump_cfg_t *c);
 void rc_pump_reset(rc_pump_t *p, float energy_now);
 /* One tick: updates the extreme detection and returns the reference offset (off, doff) to add to k theta1 + b.
- * e_target: energy to reach at an extreme, e_cap: hard cap on the instantaneous energy. */
+ * e_target: energy to reach at an extreme, e_cap: hard cap on the instantaneous energy. r holds the constraint on
+ * entry (phi = k theta1 + b, dphi = k: the climb's level tables are built for it). */
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
                   float e_target, float e_cap, float dt, rc_ref_t *r);
 

@@ -131,8 +131,10 @@ def leap_rows(course, plans, plan_failure, res, s, log):
 
 def shoulder_work(log, t0, t1):
     """The shoulder's mechanical work over [t0, t1] from the SIL log (docs/sil.md): tau, the torque the drive
-    applied between the links (N m), times dq, the shoulder's rate (rad/s), integrated over the log's rows by the
-    trapezoidal rule. Returns {"abs_J": int |tau dq|, "positive_J": the work the drive put in, "negative_J": the
+    applied between the links (N m) over the tick that ends at its row, times the shoulder's increment over that
+    tick, dq (rad/s) by the trapezoidal rule between the rows. (The SIL holds the torque over a tick: the trapezoid
+    of tau dq itself was 2-3 % off the energy the swing gained under a pump whose torque changes by tens of N m
+    within a few ticks.) Returns {"abs_J": int |tau dq|, "positive_J": the work the drive put in, "negative_J": the
     work it took out (>= 0; abs = positive + negative), "net_J"} or None when the window holds fewer than two
     rows."""
     if log is None:
@@ -144,9 +146,10 @@ def shoulder_work(log, t0, t1):
     sel = (log["t"] >= t0) & (log["t"] <= t1)
     if np.count_nonzero(sel) < 2:
         return None
-    t, pw = log["t"][sel], log["tau"][sel] * log["dq"][sel]
-    pos = float(np.trapezoid(np.maximum(pw, 0.0), t))
-    neg = float(-np.trapezoid(np.minimum(pw, 0.0), t))
+    t, tau, dq = log["t"][sel], log["tau"][sel], log["dq"][sel]
+    w = tau[1:] * 0.5 * (dq[1:] + dq[:-1]) * np.diff(t)
+    pos = float(np.sum(np.maximum(w, 0.0)))
+    neg = float(-np.sum(np.minimum(w, 0.0)))
     return {"t0_s": _r(t[0]), "t1_s": _r(t[-1]), "abs_J": _r(pos + neg, 3), "positive_J": _r(pos, 3),
             "negative_J": _r(neg, 3), "net_J": _r(pos - neg, 3)}
 
