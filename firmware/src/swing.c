@@ -156,14 +156,17 @@ static void lev_node(rc_pump_t *p, const rc_dyn_t *d)
 
 /* The level the swing reaches on the bare constraint from (theta1, p1): on it 1/2 p1^2 + U(theta1) is constant
  * (p1' = -dV/dtheta1, p1 = m theta1'), so the next extreme, in the direction of p1, is where U equals it; the
- * level is V there. A shoulder that moves fast keeps p1 and theta1 (the shoulder cannot change p1), so this is
- * also the level after the offset is taken out. A few table steps a tick (the search starts where it ended). */
+ * level is V there (theta1: where link 1 would be with the shoulder on the bare constraint, rc_pump_step). Also
+ * dL/dU there, dU/dtheta1 here and, in lev_here, V here. A few table steps a tick (the search starts where it
+ * ended); LEV_OVER past the hump. */
 static float lev_of(rc_pump_t *p, float th1, float p1, float *dl_du, float *du_dth)
 {
     const int a = th1 >= 0.0f ? 0 : 1, sd = p1 >= 0.0f ? 0 : 1, n = p->lev_n[sd];
     const float x = fabsf(th1) / LEV_H;
+    if (!(x < (float)RC_LEV_N) || n < 1)   /* also a NaN: no cast of it */
+        return LEV_OVER;
     const int i = (int)x;
-    if (i >= p->lev_n[a] || n < 1)
+    if (i >= p->lev_n[a])
         return LEV_OVER;
     const float ua = p->lev_u[a][i + 1] - p->lev_u[a][i];
     const float u = p->lev_u[a][i] + (x - (float)i) * ua + 0.5f * p1 * p1;

@@ -50,16 +50,16 @@ typedef struct {
     float e_rest;     /* J: below this the robot counts as at rest (the kick is needed) */
     float p_min;      /* kg m^2/s: smallest |p1| peak that counts as a half-swing */
     float hyst_rel;   /* a half-swing counts once its |p1| peak exceeds this fraction of the previous one's */
-    /* the climb (a target above the swing): the amplitude follows the level the swing would reach on the bare
-     * constraint from where it is now (rc_pump_t.lev), not a per-half-swing growth model */
+    /* the climb (the pump from rest, docs/control.md): the amplitude follows, every tick, the level the swing would
+     * reach on the bare constraint from where it is now (rc_pump_t.lev), not a per-half-swing growth model */
     float a_climb;    /* rad: largest amplitude of the climb (0: no climb) */
     float climb_kick; /* +-1: direction of the climb's kick, a step of the shoulder to a_climb */
     float climb_ramp; /* s: the step's ramp */
     float k_climb[2], b_climb; /* the constraints the climb is for: k within k_climb, |b| <= b_climb */
-    float k_lev;      /* rad/J: on the way up, amplitude per joule of the level's shortfall */
+    float k_lev;      /* rad/J: amplitude per joule of the level's shortfall (judged ahead) */
     float a_trim;     /* rad: the largest damping amplitude of the climb */
     float grow;       /* a half-swing of the climb reaches about this times the last one's gain */
-    float reach_margin; /* its amplitude aims at a reach this fraction above the target */
+    float reach_margin; /* its amplitude aims at a reach this fraction above the target (and a_hold within it) */
     float half_min;   /* fraction of a_climb: the least amplitude of a climb's half-swing */
     float a_slew;     /* rad/s: the climb's amplitude changes at most this fast (no reference step) */
     float t_ahead;    /* s: the level is judged this far ahead (besides the offset's own return) */
@@ -111,8 +111,8 @@ typedef struct {
 void rc_pump_cfg_default(rc_pump_cfg_t *c);
 void rc_pump_reset(rc_pump_t *p, float energy_now);
 /* One tick: updates the extreme detection and returns the reference offset (off, doff) to add to k theta1 + b.
- * e_target: energy to reach at an extreme, e_cap: hard cap on the instantaneous energy. r holds the constraint on
- * entry (phi = k theta1 + b, dphi = k: the climb's level tables are built for it). */
+ * e_target: energy to reach at an extreme, e_cap: hard cap on the instantaneous energy (in the climb on its level).
+ * r holds the constraint on entry (phi = k theta1 + b, dphi = k: the climb's level tables are built for it). */
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
                   float e_target, float e_cap, float dt, rc_ref_t *r);
 
