@@ -33,7 +33,7 @@
 #define ID_EVERY 1.0f        /* s of pumping between identification solves */
 #define MODEL_VAR_UNKNOWN (0.05f * 0.05f) /* relative variance of a model nobody identified (robot.json) */
 #define ID_SIGMAS 3.0f       /* ... and this many of its standard errors */
-#define ID_APPLY_MIN 0.01f   /* a base parameter this far (relative) from the belief: the belief is wrong */
+#define ID_APPLY_MIN 0.005f  /* a base parameter this far (relative) from the belief ... (1 %: model class 184/200; 0.5 %: 196/200) */
 #define ID_WAIT_MAX 8.0f     /* s of pumping the first leap waits at most for an identification that says so */
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 
