@@ -28,15 +28,16 @@ void rc_est_init(rc_est_t *e)
     e->acc_fresh = true;
 }
 
+float rc_est_chan_rate_var(const rc_est_t *e, int i)
+{
+    const rc_obs_chan_t *c = &e->ch[i];
+    const float g = c->kc / (1.0f + c->vr / VR0);
+    return 0.5f * c->vr * g / (2.0f - g);
+}
+
 float rc_est_rate_var(const rc_est_t *e)
 {
-    float v = 0.0f;
-    for (int i = 0; i < 2; i++) {
-        const rc_obs_chan_t *c = &e->ch[i];
-        const float g = c->kc / (1.0f + c->vr / VR0);
-        v += 0.5f * c->vr * g / (2.0f - g);
-    }
-    return v;
+    return rc_est_chan_rate_var(e, 0) + rc_est_chan_rate_var(e, 1);
 }
 
 float rc_est_angle_var(const rc_est_t *e)

@@ -100,14 +100,15 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->updates = 0u;
     f->grid = 0.0f;
     f->lead = 0.0f;
-    f->rate_var = 1e6f; /* unknown: the release rates move onto H */
+    f->rate_var[0] = f->rate_var[1] = 1e6f; /* unknown: the release rates move onto H */
     f->incr_var = 1e-5f; /* unknown: 3 mrad a tick, the fit hardly moves off the model */
     f->model_var = 0.05f * 0.05f; /* unknown: a model nobody identified, 5 % */
 }
 
-void rc_flight_set_rate_var(rc_flight_t *f, float var)
+void rc_flight_set_rate_var(rc_flight_t *f, float var1, float var2)
 {
-    f->rate_var = var > 0.0f ? var : 0.0f;
+    f->rate_var[0] = var1 > 0.0f ? var1 : 0.0f;
+    f->rate_var[1] = var2 > 0.0f ? var2 : 0.0f;
 }
 
 void rc_flight_set_incr_var(rc_flight_t *f, float var)
@@ -346,9 +347,10 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
     if (f->nH % 16u == 0u) {
         /* The release rates fix the parabola but were estimated once; H, averaged over the flight so far,
          * measures one combination of them, H = J11 theta1' + J12 theta2' at release. Fuse the two by their
-         * variances: the rates' from the estimator (rate_var), H's from the model (a model H_MODEL_REL off
-         * makes H wander by about that much as the shoulder moves). Clean sensors keep their rates; noisy
-         * ones move onto H. Then recompute the CoM velocity. */
+         * variances: each rate's from the estimator (rate_var), H's from the fit (or, before it, the averaged
+         * rates') plus the model's share (a model H_MODEL_REL off makes H wander by about that much as the
+         * shoulder moves). Clean sensors keep their rates; noisy ones move onto H. Then recompute the CoM
+         * velocity. */
         const float c = rc_cosf(f->rel.th2);
         const float a1 = f->k.c1 * (f->k.c2 + f->k.c3 * c), a2 = f->k.c1 * (f->k.c4 + f->k.c5 * c);
         /* H's own variance: the fit's (its rows' noise through the normal equations), or, averaged from the
@@ -359,11 +361,13 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
          * on the long leaps' fast shoulder) */
         const float H_rel = a1 * f->rel.dth1 + a2 * f->rel.dth2;
         const float sh = H_MODEL_REL * H_rel;
-        const float vH = sh * sh + (f->fitted ? f->H_var : (a1 * a1 + a2 * a2) * f->rate_var);
-        const float k = (f->H - H_rel) / ((a1 * a1 + a2 * a2) * (1.0f + vH / ((a1 * a1 + a2 * a2) * f->rate_var + 1e-12f)));
+        /* each rate moves by its own variance's share (link 1's, from the gyro, is usually the less certain) */
+        const float v1 = f->rate_var[0], v2 = f->rate_var[1], vr = a1 * a1 * v1 + a2 * a2 * v2;
+        const float vH = sh * sh + (f->fitted ? f->H_var : vr);
+        const float k = (f->H - H_rel) / (vr + vH + 1e-12f);
         rc_joint_t r = f->rel;
-        r.dth1 += k * a1;
-        r.dth2 += k * a2;
+        r.dth1 += k * a1 * v1;
+        r.dth2 += k * a2 * v2;
         const rc_vec2_t v = rc_model_com_vel(m, &r);
         f->vx0m = v.x;
         f->vy0m = v.y;

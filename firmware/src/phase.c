@@ -485,7 +485,11 @@ static void release(rc_behaviour_t *b)
     b->release_err[2] = b->js.dth1 - p->dtheta10;
     b->release_err[3] = b->js.dth2 - p->dtheta20;
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
-    rc_flight_set_rate_var(&b->flight, rc_est_rate_var(&b->est));
+    {   /* the model frame's rates: holding a, theta1' is link a's (the IMU); holding b, link a's plus the
+         * shoulder's */
+        const float va = rc_est_chan_rate_var(&b->est, 0), vq = rc_est_chan_rate_var(&b->est, 1);
+        rc_flight_set_rate_var(&b->flight, b->holding == RC_GRIP_A ? va : va + vq, vq);
+    }
     rc_flight_set_incr_var(&b->flight, rc_est_gyro_var(&b->est) * b->period * b->period);
     rc_flight_set_model_var(&b->flight, b->model_var);
     if (b->grip_lead > 0.0f) /* the jaws close on the tick grid, their closing time after the command */

@@ -287,7 +287,7 @@ static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_m
     rc_joint_t j = {in.phi_a, in.q, in.dphi_a, in.dq};
     rc_flight_start(&f, m, &p->tab, &j, (float)p->d, (float)p->h, (float)p->tf);
     rc_flight_set_incr_var(&f, 0.0f);  /* exact samples: the fit's prior is only the floor, */
-    rc_flight_set_rate_var(&f, 0.0f);  /* and the release rates stay as measured */
+    rc_flight_set_rate_var(&f, 0.0f, 0.0f); /* and the release rates stay as measured */
     rc_flight_set_model_var(&f, model_var);
     float th1u = in.phi_a;
     const int n = (int)(1.3 * p->tf / 1e-3);

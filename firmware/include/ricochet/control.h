@@ -168,7 +168,7 @@ typedef struct {
     unsigned updates;
     float grid, lead;         /* s: jaws commanded on ticks of this period close lead later, so the catch
                                * happens at lead + a whole number of ticks after release; 0: any time */
-    float rate_var;           /* (rad/s)^2: variance of the release rates' estimate (how far H may move them) */
+    float rate_var[2];        /* (rad/s)^2: variances of the release rates' estimates (how far H may move each) */
     float incr_var;           /* rad^2: noise variance of one tick's theta1 increment (how far the fit may go) */
     float model_var;          /* relative variance of the hanging model's A, C, P, Q (how far the CoM scale may
                                * trust them) */
@@ -198,7 +198,7 @@ void rc_flight_ref(const rc_flight_t *f, const rc_table_t *tab, float t, float *
  * lead + a whole number of ticks (rc_flight_start sets no grid). */
 void rc_flight_set_catch_grid(rc_flight_t *f, float grid, float lead);
 /* The release rates' error variance, from the estimator (rc_flight_start assumes them unknown). */
-void rc_flight_set_rate_var(rc_flight_t *f, float var);
+void rc_flight_set_rate_var(rc_flight_t *f, float var1, float var2);
 /* The noise variance of one tick's theta1 increment from the rate samples (the gyro's noise times dt^2), for
  * the flight's own fit. */
 void rc_flight_set_incr_var(rc_flight_t *f, float var);

@@ -35,6 +35,8 @@ void rc_est_take_rates(rc_est_t *e, const float z[4]);
 /* Variance of the rate estimates' error, (rad/s)^2, the mean over both channels: each channel's rate
  * innovations through its effective gain (a first-order filter of gain g passes g / (2 - g) of the variance). */
 float rc_est_rate_var(const rc_est_t *e);
+/* The same for one channel: 0 link a (the IMU), 1 the shoulder (the encoder). */
+float rc_est_chan_rate_var(const rc_est_t *e, int i);
 /* The angle samples' noise variance, rad^2: both channels' running mean squared angle innovations. */
 float rc_est_angle_var(const rc_est_t *e);
 /* The link-a rate sensor's (the gyro's) noise variance per sample, (rad/s)^2. */
