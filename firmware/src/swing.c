@@ -360,7 +360,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         const float w = 3.14159265f / c->kick_time;
         r->off += c->kick * rc_sinf(ph) * rc_sinf(ph);
         r->doff += c->kick * w * rc_sinf(2.0f * ph);
-        r->ddoff += 2.0f * c->kick * w * w * cosf(2.0f * ph);
+        r->ddoff += 2.0f * c->kick * w * w * rc_cosf(2.0f * ph);
         p->kick_t -= dt;
     }
 }
@@ -427,7 +427,7 @@ float rc_land_torque(const rc_land_cfg_t *c, const rc_dyn_t *d, const rc_joint_t
     rc_dyn_mass(d, s->th2, &d11, &d12, &d22);
     const float sigma = rc_tanhf((d11 * s->dth1 + d12 * s->dth2) / c->p_sign);
     const float ph = s->th1 - (sigma >= 0.0f ? c->lead : -c->lead);
-    const float post = sigma * c->fold * 0.5f * (1.0f - cosf(ph));
+    const float post = sigma * c->fold * 0.5f * (1.0f - rc_cosf(ph));
     const float tau = -clampf(c->kp * (s->th2 - post), -c->s_max, c->s_max) -
                       clampf(c->kd * s->dth2, -c->d_max, c->d_max);
     /* rate guard: from v_guard to v_full the whole budget turns against the shoulder's motion (the loose arm
