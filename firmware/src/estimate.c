@@ -17,7 +17,8 @@ static const rc_obs_chan_t DEFAULTS[2] = {
     {0.0f, 0.0f, 0.5f, 0.05f, 1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f},
 };
 #define VA0 (5e-4f * 5e-4f)   /* rad^2: angle innovation variance at which the angle gains halve */
-#define VR0 (0.02f * 0.02f)   /* (rad/s)^2: the same for the rate gain */
+#define VR0 (0.015f * 0.015f) /* (rad/s)^2: the same for the rate gain (0.02: noise class 189/200; 0.015: 195;
+                               * 0.01: 197 but the realistic profile 81 against 109-114, its model errors) */
 #define V_EMA 0.01f           /* weight of each new squared innovation (about 100 ticks) */
 
 void rc_est_init(rc_est_t *e)
