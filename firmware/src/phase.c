@@ -226,13 +226,17 @@ static rc_joint_t raw_joint(const rc_behaviour_t *b, const rc_inputs_t *in)
 
 /* Sensors -> the estimate: predicted with the model's accelerations for the torque in force (hanging, or in
  * flight), corrected with the sample, which the port says is sample_age old (estimate.h). */
+static float friction_comp(const rc_behaviour_t *b);
+
 static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
 {
     float z[4], acc[2] = {0.0f, 0.0f};
     sample_of(b, in, z);
     if (b->est.init) {
         const rc_dyn_t *d = b->air ? &b->model[b->holding].fly : &b->model[b->holding].hang;
-        const float tc = b->tau > TAU_MAX ? TAU_MAX : (b->tau < -TAU_MAX ? -TAU_MAX : b->tau);
+        /* the torque that acts: the command through the motor's identified lag, less the identified shoulder
+         * friction (the command carries its compensation; the joint takes it back) */
+        const float tc = b->tau_mean - friction_comp(b);
         float a1, a2;
         rc_dyn_accel(d, &b->js, tc, &a1, &a2);
         if (b->holding == RC_GRIP_A) {
@@ -242,6 +246,7 @@ static void to_model(rc_behaviour_t *b, const rc_inputs_t *in)
         }
     }
     const float age = in->sample_age > 0.0f && in->sample_age < AGE_MAX ? in->sample_age : 0.0f;
+    b->age = age;
     rc_est_step(&b->est, z, acc, age, b->period);
     js_from_est(b);
 }
@@ -742,6 +747,17 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         rc_ident_tick(&b->ident, &b->js, raw_joint(b, in).th2, tp, b->period);
     }
     b->tau = tau;
+    {   /* the motor's torque over the coming tick (first order behind the command, the identified lag less the
+         * samples' age, which the identification's lag term also holds); none identified: the command */
+        const float lag = b->id_est.ok ? b->id_est.x[7] - b->age : 0.0f;
+        if (lag > 1e-4f) {
+            const float end = tau + (b->tau_motor - tau) * rc_expf(-b->period / lag);
+            b->tau_mean = tau + (b->tau_motor - end) * lag / b->period;
+            b->tau_motor = end;
+        } else {
+            b->tau_motor = b->tau_mean = tau;
+        }
+    }
 
     const int h = b->holding;
     out->tau = h == RC_GRIP_A ? tau : -tau;

@@ -43,6 +43,9 @@ typedef struct {
     bool id_apply;            /* a trusted estimate may replace the models (rc_config_t.id_apply) */
     float t_id;               /* last solve */
     float fric_cv, fric_cc;   /* shoulder friction compensated: N m s/rad, N m */
+    float tau_motor, tau_mean;/* N m: the motor's torque as the estimator's model has it (the lagged command):
+                               * at the last tick's end, and its mean over that tick */
+    float age;                /* s: the last sample's age */
     int bias_n;
     bool bias_done;
     rc_model_t model[2];      /* [RC_GRIP_A]: hanging from gripper a (robot.json), [RC_GRIP_B]: swapped */
