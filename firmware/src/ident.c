@@ -14,6 +14,9 @@
                              * 51/60 against 60/60) */
 #define CHANGE_MAX 0.3f     /* an estimate 30 % off the belief is not believed */
 #define LAG_MAX 0.02f       /* s: a lag beyond this is not a motor's or a sensor's */
+#define FRICTION_NEG 0.2f   /* N m s/rad, N m: a friction this far below 0 says the rows are wrong (a little below 0 is
+                             * the viscous and Coulomb columns trading under noise: -0.07 N m vetoed a realistic
+                             * plant's estimate, 0.2-0.5 % right, and its 2-3 % wrong belief flew) */
 #define FRICTION_MAX 2.0f   /* N m s/rad, N m: beyond any joint this robot could have */
 #define LAG_SCALE 0.01f     /* s: the lag's prior, far wider than any motor's or sensor's (the data decide) */
 #define BAR_SCALE 0.02f     /* N m s/rad: the bar's friction's prior. Fitted (cumulative rows carry its whole effect;
@@ -214,7 +217,7 @@ void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e)
     for (int i = 0; i < 4; i++)
         ok = ok && fabsf(e->x[i] / id->prior[i] - 1.0f) < CHANGE_MAX;
     for (int i = 4; i < 7; i++)
-        ok = ok && e->x[i] > -0.05f && e->x[i] < FRICTION_MAX;
+        ok = ok && e->x[i] > -FRICTION_NEG && e->x[i] < FRICTION_MAX;
     ok = ok && fabsf(e->x[7]) < LAG_MAX;
     e->ok = ok;
 }
