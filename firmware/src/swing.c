@@ -59,6 +59,7 @@ void rc_pump_cfg_default(rc_pump_cfg_t *c)
     c->p1_blend = 0.05f;
     c->dd_blend = 0.05f;
     c->a_hold = 0.75f;
+    c->front_frac = 0.9f;
     c->th2_lim = (float)RC_ROBOT_THETA2_MAX - 0.3f;
 }
 
@@ -88,6 +89,7 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->amp_c = 0.0f;
     p->dlev = 0.0f;
     p->climb = false;
+    p->from_swing = false;
     p->a_half = 0.0f;
     p->p1f = 0.0f;
     p->ddlev = 0.0f;
@@ -206,8 +208,9 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         p->amp = next_amp(p, c, e_target);
         p->at_target = p->amp == 0.0f;
         const float k = r->dphi, b = r->phi - r->dphi * s->th1;
-        if (energy < c->e_rest && e_target > energy && c->a_climb > 0.0f && k >= c->k_climb[0] &&
-            k <= c->k_climb[1] && fabsf(b) <= c->b_climb) {
+        const float e_aim0 = e_target < e_cap ? e_target : e_cap;
+        const bool known = c->a_climb > 0.0f && k >= c->k_climb[0] && k <= c->k_climb[1] && fabsf(b) <= c->b_climb;
+        if (known && energy < c->e_rest && e_target > energy) {
             /* from rest on a constraint it knows: the climb, started by its own kick */
             p->climb = true;
             p->kick_t = c->climb_ramp;
@@ -215,6 +218,20 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
             p->amp = 0.0f;
             p->a_half = c->a_climb;
             p->p1f = 0.0f;
+        } else if (known && e_target > c->e_rest) {
+            /* from a swing (after a catch, a stalled take-off), to a leap's energy above or below it: the climb,
+             * no kick; the shoulder holds the bare constraint while the tables are built (66 ms). The first
+             * half-swing's largest amplitude as at an extreme of the climb, with what a half-swing at full
+             * amplitude adds taken as grow times the swing's energy (from rest the climb's half-swings double
+             * or triple the level: 3 J, 14 J, 35 J) */
+            p->climb = true;
+            p->amp = 0.0f;
+            const float need = (1.0f + c->reach_margin) * e_aim0 - energy, reach = c->grow * energy;
+            p->a_half = need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
+            if (energy > (1.0f - c->reach_margin) * e_aim0 && p->a_half > c->a_hold)
+                p->a_half = c->a_hold;
+            p->p1f = p1;
+            p->from_swing = true;
         } else if (energy < c->e_rest && e_target > energy) {
             p->kick_t = c->kick_time;
         }
@@ -277,7 +294,10 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
              * grow times) is short of the target (reach_margin above), less as the target lies nearer: the level
              * is cut accurately only late in a half-swing. The climb's half-swings teach the per-half-swing law
              * nothing (another amplitude, another law). */
-            const float reach = c->grow * (p->e_ext - p->e_prev);
+            /* (from a swing, what a half-swing at full amplitude adds is at least grow times the level, as at
+             * the start: a half-swing that lost energy, or a false extreme of the arm's motion, says nothing) */
+            const float gain = p->e_ext - p->e_prev, own = p->from_swing ? p->e_ext : 0.0f;
+            const float reach = c->grow * (gain > own ? gain : own);
             const float need = (1.0f + c->reach_margin) * e_aim - p->e_ext;
             p->a_half = reach > 0.0f && need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
             if (p->e_ext > (1.0f - c->reach_margin) * e_aim && p->a_half > c->a_hold)
@@ -333,7 +353,12 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         const float ta = c->t_ahead + 0.5f * fabsf(p->off_prev) / c->v_off;
         const float dd = p->ddlev > 0.0f ? p->ddlev : 0.0f, dl = p->dlev > 0.0f ? p->dlev : 0.0f;
         const float ahead = p->lev + dl * ta + 0.5f * dd * ta * ta;
-        float want = clampf(c->k_lev * (e_aim - ahead), -c->a_trim, p->a_half);
+        /* from a swing, a half-swing to a front extreme leaves the last of the climb to the back one (take-off
+         * starts there): it pumps to front_frac of the aim at most, and a level between that and the aim holds */
+        float aim = e_aim;
+        if (p->from_swing && p1 > 0.0f && ahead < e_aim)
+            aim = ahead > c->front_frac * e_aim ? ahead : c->front_frac * e_aim;
+        float want = clampf(c->k_lev * (aim - ahead), -c->a_trim, p->a_half);
         /* on the way down the level dips and recovers whatever the offset does (more of a pumping offset, more
          * dip): no more amplitude there than it has, or the dip feeds itself */
         if ((s->th1 >= 0.0f) != (p1 >= 0.0f) && want > p->amp_c)

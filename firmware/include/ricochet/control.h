@@ -67,6 +67,8 @@ typedef struct {
     float p1_blend;   /* per tick: the share of the measured p1 in the climb's p1 (the rest its gravity-torque rate) */
     float dd_blend;   /* per tick: filter of the level's second rate */
     float a_hold;     /* rad: the climb's largest amplitude once the last extreme was within reach_margin of the target */
+    float front_frac; /* the climb from a swing pumps to this fraction of the target at most on a half-swing to a
+                       * front extreme (the back one, where take-off starts, makes the last of it) */
     float th2_lim;    /* rad: the climb keeps k theta1 + b + offset within +-th2_lim */
 } rc_pump_cfg_t;
 
@@ -104,7 +106,8 @@ typedef struct {
     float ddlev;      /* its rate (filtered), J/s^2 */
     float a_half;     /* rad: the climb's largest amplitude in this half-swing */
     float p1f;        /* the climb's p1, kg m^2/s */
-    bool climb;       /* the climb (from rest) rather than the per-half-swing law */
+    bool climb;       /* the climb (from rest or a swing) rather than the per-half-swing law */
+    bool from_swing;  /* the climb started from a swing (no kick) */
     float off_prev;   /* the offset of the last tick */
 } rc_pump_t;
 
