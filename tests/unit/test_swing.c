@@ -7,6 +7,7 @@
 #include <setjmp.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <math.h>
 #include <cmocka.h>
 #include "ricochet/control.h"
@@ -99,6 +100,9 @@ typedef struct {
     double sat_max;   /* s: the longest stretch of torque at the actuator's limit */
     double th1_max;   /* rad: the largest |theta1| (the bar's hump is above 2.8 rad on the constraints here) */
     double e_after;   /* the energy at the extreme after the target's, the shoulder on the bare constraint */
+    double e0;        /* the energy at the start */
+    double ext_first; /* the level at the first extreme */
+    double ext_max;   /* the highest level at the extremes after it */
 } pump_result_t;
 
 /* Deterministic sensor noise (uniform, +-amplitude) for the robustness cases. */
@@ -128,10 +132,14 @@ static void pump_defaults(void)
     plant_m2 = plant_lc1 = 1.0;
 }
 
-static pump_result_t pump_from_rest(float e_target, float e_cap)
+/* The pump from the plant state x0 (theta1, theta2, theta1', theta2'), on theta2 = con_k theta1 + con_b plus,
+ * with blend_tb > 0, the phase machine's C1 blend from x0's offset off the constraint (time constant blend_tb),
+ * until the target at a back extreme (where take-off starts), then the bare constraint to the next extreme. */
+static pump_result_t pump_run(const double x0[4], double blend_tb, float e_target, float e_cap)
 {
     acrobot_sim_t s;
     sim_init(&s);
+    sim_set_state(&s, x0[0], x0[1], x0[2], x0[3]);
     s.bar_viscous = bar_c;
     s.par[0].m2 *= plant_m2;
     s.par[0].I2 *= plant_m2;
@@ -146,9 +154,13 @@ static pump_result_t pump_from_rest(float e_target, float e_cap)
     if (no_climb)
         c.a_climb = 0.0f;
     rc_pump_t p;
-    rc_pump_reset(&p, 0.0f);
-    pump_result_t res = {-1, 0, 0, 0, 0, 0, 0, 0, 0, -1};
+    const rc_joint_t j0 = joints(&s);
+    rc_pump_reset(&p, rc_model_energy(&m, &j0));
+    const float by0 = j0.th2 - (con_k * j0.th1 + con_b), bdy0 = j0.dth2 - con_k * j0.dth1;
+    pump_result_t res = {-1, 0, 0, 0, 0, 0, 0, 0, 0, -1, 0, 0, 0};
+    res.e0 = rc_model_energy(&m, &j0);
     double sat = 0.0;
+    int sgn_last = 0, n_ext = 0;
     int after = -1; /* ticks since the target was reached (then the shoulder holds the bare constraint) */
     for (int i = 0; i < 60000; i++) {
         rc_joint_t j = joints(&s);
@@ -174,6 +186,13 @@ static pump_result_t pump_from_rest(float e_target, float e_cap)
             continue;
         }
         rc_pump_step(&p, &c, &m.hang, &j, e, e_target, e_cap, 1e-3f, &r);
+        if (blend_tb > 0.0) {
+            float bo, bd, bdd;
+            rc_blend_eval(by0, bdy0, (float)blend_tb, (float)(i * 1e-3), &bo, &bd, &bdd);
+            r.off += bo;
+            r.doff += bd;
+            r.ddoff += bdd;
+        }
         o.tau = clamp_tau(rc_pfl_torque(&m.hang, &j, &r, &g, 0, 0));
         if (fabs((double)o.tau) > res.tau_max) res.tau_max = fabs((double)o.tau);
         sat = fabs((double)o.tau) >= RC_ROBOT_TAU_MAX ? sat + 1e-3 : 0.0;
@@ -182,6 +201,13 @@ static pump_result_t pump_from_rest(float e_target, float e_cap)
         if (fabs((double)j.th2) > res.th2_max) res.th2_max = fabs((double)j.th2);
         if ((double)e > res.e_max) res.e_max = e;
         if (p.climb && p.lev_built > 0 && (double)p.lev > res.lev_max) res.lev_max = p.lev;
+        if (p.sgn != sgn_last) { /* an extreme (or the first half-swing's start) */
+            if (sgn_last != 0 && n_ext++ > 0 && (double)p.e_ext > res.ext_max)
+                res.ext_max = p.e_ext;
+            if (n_ext == 1)
+                res.ext_first = p.e_ext;
+            sgn_last = p.sgn;
+        }
         if (p.back_extreme && p.at_target && res.t_reach < 0) {
             res.t_reach = i * 1e-3;
             res.e_final = p.e_ext;
@@ -190,6 +216,12 @@ static pump_result_t pump_from_rest(float e_target, float e_cap)
         sim_step(&s, &o, 1e-3, 4);
     }
     return res;
+}
+
+static pump_result_t pump_from_rest(float e_target, float e_cap)
+{
+    static const double rest[4] = {0.0, 0.0, 0.0, 0.0};
+    return pump_run(rest, 0.0, e_target, e_cap);
 }
 
 /* The limits every pump from rest keeps: the actuator's torque, never at its limit for long (a fault after
@@ -383,6 +415,122 @@ static void test_pump_climb_robust(void **st)
     }
     con_k = 0.5f;
     con_b = 0.0f;
+}
+
+/* A swing of energy E on theta2 = con_k theta1 + con_b with the arm off it by off, doff (the state a landing or a
+ * catch leaves; the pump's blend takes it back): link 1 at frac of the bare swing's extreme on side dir (+-1),
+ * moving with sign mv (+-1; 0: at rest there, the energy then whatever the posture and doff give). */
+static void swing_state(float e, float frac, float dir, float mv, double off, double doff, double x[4])
+{
+    rc_model_t m;
+    rc_model_init(&m, false);
+    float th_e = 0.0f;   /* the extreme on side dir: where the potential reaches the energy */
+    for (float th = 0.0f; th < 3.1f; th += 1e-4f)
+        if (rc_model_potential(&m, dir * th, con_k * dir * th + con_b) >= e) {
+            th_e = dir * th;
+            break;
+        }
+    const double k = (double)con_k, th1 = (double)(frac * th_e), th2 = k * th1 + (double)con_b + off;
+    float d11, d12, d22;
+    rc_dyn_mass(&m.hang, (float)th2, &d11, &d12, &d22);
+    /* E = V + 1/2 (d11 w^2 + 2 d12 w (k w + doff) + d22 (k w + doff)^2), solved for w of sign mv */
+    const double ke = (double)e - (double)rc_model_potential(&m, (float)th1, (float)th2);
+    const double qa = 0.5 * ((double)d11 + 2.0 * k * (double)d12 + k * k * (double)d22);
+    const double qb = ((double)d12 + k * (double)d22) * doff, qc = 0.5 * (double)d22 * doff * doff - ke;
+    const double disc = qb * qb - 4.0 * qa * qc;
+    const double w = mv == 0.0f || disc < 0.0 ? 0.0 : (-qb + (double)mv * sqrt(disc)) / (2.0 * qa);
+    x[0] = th1;
+    x[1] = th2;
+    x[2] = w;
+    x[3] = k * w + doff;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    const double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : (x > y ? 1 : 0);
+}
+
+/* The climb from a swing (after a catch or a landing, a stalled take-off): from energies below and above the next
+ * leap's target (3 J to 29.4 J, e_wrap: a catch above it is landed first, and the landing hands over below 26.5 J)
+ * to every target of the range (8 J to 0.97 of the barrier), at six phases of the swing, with the arm on the
+ * constraint or off it (0.6 rad, -3 rad/s; -0.8 rad, +4 rad/s: the posture a catch or a landing leaves, which the
+ * phase machine's 0.3 s blend takes back): 540 starts. Each reaches its target at a back extreme (where take-off
+ * starts) within 0.15 J, the next extreme on the bare constraint within 0.3 J, within 8 s, half of them within
+ * 3 s and nine in ten within 5.5 s (the swing's period is 2.5-4 s near the top; a back extreme missed costs one);
+ * within the actuator's limits (the torque at its limit for less than 0.15 s at a time), never over the bar (|theta1| < 2.8 rad), the level at no extreme after the first
+ * above the cap or the first's. The per-half-swing law (the pump after a catch before) from the same states on
+ * the constraint, at the bottom and at the front extreme (60 of them), for comparison. */
+static void test_pump_from_swing(void **st)
+{
+    (void)st;
+    pump_defaults();
+    rc_model_t mb;
+    rc_model_init(&mb, false);
+    const float barrier = rc_swing_barrier(&mb, 0.5f, 0.0f);
+    const float levels[] = {3.0f, 10.0f, 18.0f, 26.5f, 29.4f};
+    const float targets[] = {8.0f, 15.0f, 22.0f, 28.0f, 31.0f, 0.97f * barrier};
+    static const float ph[][3] = {{0.0f, 1.0f, 1.0f}, {0.0f, 1.0f, -1.0f}, {0.6f, 1.0f, 1.0f}, {0.6f, -1.0f, 1.0f},
+                                  {1.0f, 1.0f, 0.0f}, {1.0f, -1.0f, 0.0f}};
+    static const double arm[][3] = {{0.0, 0.0, 0.0}, {0.6, -3.0, 0.3}, {-0.8, 4.0, 0.3}};
+    enum { N = 5 * 6 * 6 * 3 };
+    static double ts[N], th[N];
+    int n = 0, nh = 0;
+    double tau = 0.0, sat = 0.0, rate = 0.0, th2 = 0.0, th1 = 0.0;
+    printf("from E (J) to target (J): climb fastest..slowest s [per-half-swing law, at the bottom and the front "
+           "extreme]\n");
+    for (unsigned li = 0; li < sizeof levels / sizeof levels[0]; li++)
+        for (unsigned ti = 0; ti < sizeof targets / sizeof targets[0]; ti++) {
+            double tw = 0.0, tb = 99.0, hw = 0.0, hb = 99.0;
+            const float et = targets[ti];
+            const float cap = et + 0.1f * et < 0.99f * barrier ? et + 0.1f * et : 0.99f * barrier;
+            for (unsigned pi = 0; pi < sizeof ph / sizeof ph[0]; pi++)
+                for (unsigned ai = 0; ai < sizeof arm / sizeof arm[0]; ai++) {
+                    double x[4];
+                    swing_state(levels[li], ph[pi][0], ph[pi][1], ph[pi][2], arm[ai][0], arm[ai][1], x);
+                    const pump_result_t r = pump_run(x, arm[ai][2], et, cap);
+                    const bool ok = r.t_reach > 0 && r.t_reach <= 8.0 && fabs(r.e_final - (double)et) <= 0.151 &&
+                                    fabs(r.e_after - (double)et) <= 0.3 && r.th1_max < 2.8 &&
+                                    r.ext_max <= fmax((double)cap, r.ext_first) + 1e-3;
+                    if (!ok)
+                        printf("from E0 %.2f J (%.2f %.2f %.2f %.2f) to %.2f J: %.3f J at %.2f s (next extreme %.3f "
+                               "J), extremes' level: first %.2f, then at most %.2f (cap %.2f), |theta1| %.2f\n", r.e0,
+                               x[0], x[1], x[2], x[3], (double)et, r.e_final, r.t_reach, r.e_after, r.ext_first,
+                               r.ext_max, (double)cap, r.th1_max);
+                    assert_true(ok);
+                    /* the limits of assert_limits, but the torque at its limit up to 0.15 s at a time (the saturation
+                     * fault is at 0.2 s): a start with the arm 0.6 rad off and the swing's level at 2.8 J (10 J
+                     * with the arm's motion) pumps at full amplitude while the blend still moves the arm (0.12 s) */
+                    assert_true(r.tau_max <= RC_ROBOT_TAU_MAX && r.sat_max < 0.15);
+                    assert_true(r.rate_max <= RC_ROBOT_RATE_MAX && r.th2_max <= RC_ROBOT_THETA2_MAX);
+                    tau = fmax(tau, r.tau_max);
+                    sat = fmax(sat, r.sat_max);
+                    rate = fmax(rate, r.rate_max);
+                    th2 = fmax(th2, r.th2_max);
+                    th1 = fmax(th1, r.th1_max);
+                    ts[n++] = r.t_reach;
+                    tw = fmax(tw, r.t_reach);
+                    tb = fmin(tb, r.t_reach);
+                    if (ai == 0 && (pi == 0 || pi == 4)) {
+                        no_climb = true;
+                        const pump_result_t h = pump_run(x, 0.0, et, cap);
+                        no_climb = false;
+                        th[nh++] = h.t_reach < 0 ? 99.0 : h.t_reach;
+                        hw = fmax(hw, th[nh - 1]);
+                        hb = fmin(hb, th[nh - 1]);
+                    }
+                }
+            printf("  %4.1f -> %5.2f: %.2f..%.2f s [%.2f..%.2f s]\n", (double)levels[li], (double)et, tb, tw, hb,
+                   hw);
+        }
+    qsort(ts, (size_t)n, sizeof ts[0], cmp_double);
+    qsort(th, (size_t)nh, sizeof th[0], cmp_double);
+    printf("climb from a swing, %d starts: median %.2f s, 90 %% within %.2f s, worst %.2f s; peak |tau| %.1f N m (at "
+           "the limit %.3f s at most), |theta2'| %.1f rad/s, |theta2| %.0f deg, |theta1| %.2f rad. Per-half-swing "
+           "law, %d starts: median %.2f s, worst %.2f s\n", n, ts[n / 2], ts[(9 * n) / 10], ts[n - 1], tau, sat,
+           rate, th2 * 180 / 3.14159265, th1, nh, th[nh / 2], th[nh - 1]);
+    assert_true(ts[n / 2] <= 3.0);
+    assert_true(ts[(9 * n) / 10] <= 5.5);
 }
 
 /* The barrier (stepped cosines) equals the same 48-sample maximum of rc_model_potential, for several
@@ -615,6 +763,7 @@ int main(void)
         cmocka_unit_test(test_pump_against_bar_friction),
         cmocka_unit_test(test_pump_per_half_swing),
         cmocka_unit_test(test_pump_climb_robust),
+        cmocka_unit_test(test_pump_from_swing),
         cmocka_unit_test(test_pump_damps),
         cmocka_unit_test(test_land_removes_energy),
         cmocka_unit_test(test_land_periodic_bounded),
