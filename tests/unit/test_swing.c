@@ -269,8 +269,8 @@ static void test_pump_reaches_target(void **st)
     printf("climb: worst %.2f s\n", t_worst);
 }
 
-/* The per-half-swing law (the pump from a swing, after a catch; the climb off) still reaches its targets from rest
- * within the limits, as before the climb (12-17 s). */
+/* The per-half-swing law (damping to rest, the pump on constraints the climb is not for; the climb off) still
+ * reaches its targets from rest within the limits, as before the climb (12-17 s). */
 static void test_pump_per_half_swing(void **st)
 {
     (void)st;
