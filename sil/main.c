@@ -446,6 +446,11 @@ int main(int argc, char **argv)
     int id_grip = RC_GRIP_A;   /* frame of the last identification solve (it runs while pumping) */
     rc_ident_est_t id_seen = fw.beh.id_est;
     double t_stop_after = INFINITY, wall0 = wall_now(), cpu0 = cpu_now();
+    /* --realtime paces the loop at 1x until the first plan is armed: the host's download then takes its real time
+     * in the simulated clock too (at 20x, a 70 ms download was 1.4 s of the robot hanging before its first
+     * leap), then at FACTOR */
+    double paced_wall = 0.0, paced_t = 0.0;
+    bool first_armed = false;
     long n_ticks = (long)ceil(o.duration / o.period - 1e-9);
     long k;
     if (rejected) { stop = "plan rejected"; n_ticks = 0; }
@@ -543,7 +548,10 @@ int main(int argc, char **argv)
         if (holding < 0 && m.com.y < low - 10.0) { stop = "falling"; k++; break; }
 
         if (o.realtime > 0) {
-            double lag = (m.t / o.realtime) - (wall_now() - wall0);
+            first_armed = first_armed || fw.tel.armed_plan_id != 0 || fw.tel.leaps_done > 0;
+            paced_wall += (m.t - paced_t) / (first_armed ? o.realtime : 1.0);
+            paced_t = m.t;
+            double lag = paced_wall - (wall_now() - wall0);
             if (lag > 0) {
                 struct timespec ts = { (time_t)lag, (long)((lag - floor(lag)) * 1e9) };
                 nanosleep(&ts, NULL);
