@@ -194,7 +194,9 @@ def course_metrics(course, rows, log):
         if r["status"] != "caught":
             break
         last = r
-    if last is not None:
+    # a leap known caught only from the robot's telemetry (the SIL was ended before its summary) has no timing
+    if last is not None and last.get("achieved") and last["achieved"].get("t_catch") is not None and a0 \
+            and a0.get("t_release") is not None:
         bar = last["to_bar"]
         m["bars_reached"] = bar
         m["distance_m"] = _r(course.bars[bar][0] - course.bars[0][0], 3)
