@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from ricochet.params import PARAMS_FILE
+from ricochet.params import PARAMS_FILE, from_identified, load
 
 BELIEF = json.loads(open(PARAMS_FILE).read())
 
@@ -80,6 +80,11 @@ def test_the_summary_reports_what_the_identification_found_not_the_belief(sil_bi
         assert abs(ident[k] / plant[k] - 1) < 0.01, (k, ident[k], plant[k])
     # lc1 = (P - m2 l1) / m1: P within 0.5 % is lc1 within 0.0078 m (the pump from rest climbs in 3.5 s now: P
     # +0.33 %, lc1 +5.2 mm; the 17 s pump before it left P +0.1 %)
+    # the host's ricochet.params.from_identified builds the same robot from the same A, C, P, Q (the traverse
+    # plans for it)
+    host = from_identified(load(), ident["A"], ident["C"], ident["P"], ident["Q"])
+    for k in ("m1", "m2", "lc1", "lc2", "I1", "I2"):
+        assert abs(getattr(host, k) - r[k]) < 2e-5 * max(1.0, abs(r[k])), (k, getattr(host, k), r[k])
     assert abs(ident["robot"]["lc1"] - 0.55) < 0.008 and abs(ident["robot"]["I1"] - 0.1) < 0.005, ident["robot"]
 
 

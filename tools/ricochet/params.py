@@ -90,6 +90,27 @@ def load(path=PARAMS_FILE):
         return validate(json.load(f))
 
 
+
+def from_identified(belief, A, C, P, Q):
+    """The robot an identification on the bar stands for (firmware/src/ident.c, rc_ident_robot: its base parameters
+    A, C, P, Q with the belief's m2, total mass and link lengths closing the direction no swing sees), hanging from
+    gripper 1 as the belief does; ValueError when it is not a physical robot."""
+    M, m2, l1, l2 = belief.M, belief.m2, belief.l1, belief.l2
+    m1 = M - m2
+    lc2 = Q / m2
+    lc1 = (P - m2 * l1) / m1
+    I2 = C - m2 * lc2 * lc2
+    I1 = A - C - m1 * lc1 * lc1 - m2 * l1 * l1
+    if not (0 < lc1 <= l1 and 0 < lc2 <= l2 and I1 > 0 and I2 > 0):
+        raise ValueError(f"identified A={A:g} C={C:g} P={P:g} Q={Q:g} is not a physical robot")
+    return replace(belief, m1=m1, m2=m2, lc1=lc1, lc2=lc2, I1=I1, I2=I2)
+
+
+def swapped(r):
+    """The same robot hanging from gripper 2 (link 2 is then link 1; CoM distances from the new gripper and the
+    shoulder), as the firmware's swapped model (rc_ident_robot, rc_model_make)."""
+    return replace(r, m1=r.m2, m2=r.m1, l1=r.l2, l2=r.l1, lc1=r.l2 - r.lc2, lc2=r.l1 - r.lc1, I1=r.I2, I2=r.I1)
+
 def c_header(r):
     lines = ["/* Generated from firmware/config/robot.json by tools/ricochet/params.py: do not edit. */",
              "#ifndef RICOCHET_ROBOT_PARAMS_H", "#define RICOCHET_ROBOT_PARAMS_H", ""]

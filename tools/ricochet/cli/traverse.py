@@ -40,6 +40,7 @@ DEFAULT_REALTIME = 20.0
 # the wrap energy, at once). --dwell waits that long on the bar first (docs/demo.md has the measurements).
 DEFAULT_DWELL = 0.0
 PLAN_ID_BASE = 0x7A000000   # plan ids: base + leap number (1-based), distinct per leap, same on every run
+REPLAN_ID = 0x1000          # ... plus this for a leap planned again for the identified robot
 STALL_S = 15.0              # wall seconds without a frame from the robot: the SIL or the bus is stuck
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
 # the robot's answers that mean a frame of the download was lost on the way (ISO-TP sequence broken, the
@@ -192,9 +193,15 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress):
-        self.robot, self.blobs, self.dwell, self.progress = robot, blobs, dwell, progress
+    def __init__(self, robot, blobs, dwell, progress, gaps=None):
+        self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
+        self.gaps = gaps
         self.ids = [PLAN_ID_BASE + i + 1 for i in range(len(blobs))]
+        # the robot the firmware identified on bar 0 (TelIdent: A, C, P, Q, while its TelIdentFit says it flies
+        # it): a plan made for the belief that it refuses for that robot is made again for it, and so is every
+        # later one
+        self.ident, self.ident_applied = None, False
+        self.replanned = set()
         self.phase, self.fault, self.leaps_done, self.armed_id = "HANG", 0, 0, 0
         self.energy, self.t_robot = 0.0, 0.0
         self.t_swing = None          # robot time the current SWING began
@@ -219,6 +226,29 @@ class Follower:
     def _event(self, text):
         self.events.append((round(self.t_robot, 3), text))
 
+    def _replan(self, i):
+        """Plans leap i again for the robot the firmware flies (the identified one, hanging from the gripper that
+        holds bar i) and puts it in place of the belief's; False when there is no identified robot to plan for
+        or no plan for it."""
+        if not (self.ident_applied and self.ident and self.gaps) or i in self.replanned:
+            return False
+        from ricochet.params import from_identified, load, swapped
+        from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+        t0 = time.perf_counter()
+        try:
+            r = from_identified(load(), *self.ident)
+            r = swapped(r) if i % 2 else r
+            d, h = self.gaps[i]
+            plan = plan_takeoff(d, h, robot=r, e_start=self.energy if i > 0 else None)
+        except (InfeasibleCourse, ValueError) as e:
+            self._event(f"plan {i + 1}: no plan for the identified robot ({e})")
+            return False
+        self.ids[i] = PLAN_ID_BASE + REPLAN_ID + i + 1
+        self.blobs[i] = encode_container(plan.fields(), plan_id=self.ids[i], robot=r)
+        self.replanned.add(i)
+        self._event(f"plan {i + 1} made again for the identified robot ({time.perf_counter() - t0:.2f} s)")
+        return True
+
     def on_frame(self, name, s):
         if name == "Status":
             ph = PHASES[s["phase"]] if s["phase"] < len(PHASES) else str(s["phase"])
@@ -230,6 +260,10 @@ class Follower:
             self.leaps_done, self.armed_id = s["leaps_done"], s["armed_plan_id"]
         elif name == "TelDrive":
             self.energy = s["energy"]
+        elif name == "TelIdent" and self.leaps_done == 0:
+            self.ident = (s["A"], s["C"], s["P"], s["Q"])
+        elif name == "TelIdentFit" and self.leaps_done == 0:
+            self.ident_applied = bool(s["applied"])
         elif name == "Heartbeat":
             self.t_robot = s["time_ms"] * 1e-3
 
@@ -267,12 +301,18 @@ class Follower:
             settled = self.phase == "HANG" or (self.t_swing is not None and self.t_robot - self.t_swing >= self.dwell)
             if i > 0 and not settled:
                 return
+            if i > 0 and self._replan(i):
+                self.loaded = i   # the robot flies the identified model: this leap planned for it, downloaded, armed
+                return
             try:
                 self.robot.arm(self.ids[i], timeout=2.0)
                 self.armed += 1
                 self._event(f"plan {i + 1} armed")
             except CommandRefused as e:
                 if "ERR_PHASE" in str(e):
+                    return
+                if "ERR_RANGE" in str(e) and self._replan(i):
+                    self.loaded = i   # download the new plan, then arm it
                     return
                 self.failure = (i, f"the robot refused to arm plan {i + 1}: {e}")
             except ProtocolError as e:
@@ -350,7 +390,7 @@ def fly(course, blobs, flown_bars, out, args, progress):
     try:
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
-            f = Follower(robot, blobs, args.dwell, progress)
+            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps())
             last_frame = time.monotonic()
             while proc.poll() is None:
                 got = False
