@@ -209,6 +209,17 @@ static void sample_of(const rc_behaviour_t *b, const rc_inputs_t *in, float z[4]
     z[3] = in->dq;
 }
 
+/* An impact changed the rates at once: the estimate takes them from the sample whole (in the holding frame) and the
+ * energy follows. */
+static void rates_from_sample(rc_behaviour_t *b, const rc_inputs_t *in)
+{
+    float z[4];
+    sample_of(b, in, z);
+    rc_est_take_rates(&b->est, z);
+    js_from_est(b);
+    b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+}
+
 /* The sample itself in the model frame (no estimate): what the identification's rows are made of, so a model
  * that is off does not colour them through the estimator's prediction. */
 static rc_joint_t raw_joint(const rc_behaviour_t *b, const rc_inputs_t *in)
@@ -520,11 +531,7 @@ static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
     /* the impact changed the rates at once: take them from the sample, not the flight's prediction; this tick's
      * sample and any older than the impact are not to be trusted (rc_phase_step holds the torque off) */
     b->impact_hold = 2 + (int)(in->sample_age / b->period);
-    float z[4];
-    sample_of(b, in, z);
-    rc_est_take_rates(&b->est, z);
-    js_from_est(b);
-    b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+    rates_from_sample(b, in);
     /* enough energy to go over the top: the landing law; else hand over to the swing on the natural constraint
      * of the new bar through a C1 blend */
     b->landing = false;
@@ -687,13 +694,10 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->air && in->grip_on_bar[free_grip]) { /* fell onto a bar: hold it, swing safely from it */
             b->holding = free_grip;
             b->air = false;
-            if (sane) { /* the impact's rates, as at a catch, in the new holding frame */
-                float z[4];
-                sample_of(b, in, z);
-                rc_est_take_rates(&b->est, z);
-                js_from_est(b);
-            }
-            b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+            if (sane) /* the impact's rates, as at a catch, in the new holding frame */
+                rates_from_sample(b, in);
+            else
+                b->energy = rc_model_energy(&b->model[b->holding], &b->js);
             b->landing = false;
             land_update(b);
             start_blend(b, b->k * b->js.th1 + b->b, b->k, LAND_TB);
@@ -721,11 +725,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
      * 6.5-8 m leaps), so no torque, and the rates are taken from each new sample whole */
     if (b->impact_hold > 0 && sane && !b->air) {
         b->impact_hold--;
-        float z[4];
-        sample_of(b, in, z);
-        rc_est_take_rates(&b->est, z);
-        js_from_est(b);
-        b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+        rates_from_sample(b, in);
         tau = 0.0f;
     }
 
