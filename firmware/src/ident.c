@@ -5,13 +5,13 @@
 #include "ricochet/fmath.h"
 
 #define PRIOR_REL 0.05f     /* the prior: a 5 % change of a parameter ... */
-#define PRIOR_ROWS 1e-4f    /* ... costs 1e-4 of one row's mean square work (the data decide) */
+#define PRIOR_ROWS 1e-4f    /* ... costs 1e-4 of one block's mean square work (the data decide) */
 #define ROWS_MIN 20         /* 4 s of swing */
-#define RESID_MAX 0.05f     /* RMS residual below 2 % of the RMS work per row (0.3-0.8 % without noise; the
-                             * realistic noise leaves 7-10 %: not trusted) */
-#define SE_MAX 0.015f       /* largest relative standard error of a base parameter that is trusted (looser, 0.5 %
-                             * with 15 % residual, let friction plants fly a less exact model: friction class
-                             * 51/60 against 60/60) */
+#define RESID_MAX 0.05f     /* RMS residual of a row below 5 % of a block's RMS work (0.1-0.6 % without noise, 1-3 %
+                             * under the realistic sensors) */
+#define SE_MAX 0.015f       /* largest relative standard error of a base parameter that is trusted: the firmware
+                             * flies an estimate only where it refutes the belief by 3 standard errors
+                             * (phase.c), so a loose estimate confirms more than it replaces */
 #define CHANGE_MAX 0.3f     /* an estimate 30 % off the belief is not believed */
 #define LAG_MAX 0.02f       /* s: a lag beyond this is not a motor's or a sensor's */
 #define FRICTION_NEG 0.2f   /* N m s/rad, N m: a friction this far below 0 says the rows are wrong (a little below 0 is

@@ -3,15 +3,17 @@
  * The hanging dynamics (model.h) are linear in the base parameters x = (A, C, P, Q) (with B = l1 Q: the link
  * lengths are measured) and so is the energy, E = A e_A + C e_C + P e_P + Q e_Q with
  *   e_A = w1^2 / 2,  e_C = w1 w2 + w2^2 / 2,  e_P = -g cos th1,  e_Q = l1 cos th2 (w1^2 + w1 w2) - g cos(th1 + th2).
- * Over a window of the swing, the energy balance with the shoulder's work and three friction terms,
+ * The energy balance with the shoulder's work and three friction terms,
  *   dE = int tau w2 - cv int w2^2 - cc int |w2| - bv int w1^2 - lag int tau' w2,
- * is one linear row in (A, C, P, Q, cv, cc, bv, lag) that needs no acceleration. `lag` is the motor's lag behind
- * its command plus the samples' age: to first order either shifts the work the commanded torque seems to do by
- * lag int tau' w2 (a lag of 1-3 ms biased the estimate by 0.5-1 % and showed up as friction without it).
- * It (robustness notes: accelerations by
- * differencing made noisy regressors that biased the fit). The rows' normal equations are accumulated with a
- * prior on the belief (robot.json's values, no friction), so a poorly excited direction stays at the belief;
- * rc_ident_solve gives the estimate and a verdict (enough rows, a small residual, a physical robot). */
+ * is linear in (A, C, P, Q, cv, cc, bv, lag) and needs no acceleration (robustness notes: accelerations by
+ * differencing made noisy regressors that biased the fit). `lag` is the motor's lag behind its command plus the
+ * samples' age: to first order either shifts the work the commanded torque seems to do by lag int tau' w2 (a lag
+ * of 1-3 ms biased the estimate by 0.5-1 % and showed up as friction without it). One row per block of
+ * RC_ID_WINDOW ticks: the block's mean energy less the first block's against the block's mean of the integrals
+ * since the start (exact for any block length; the sensors' noise averages over the whole block). The rows'
+ * normal equations are accumulated for the deviation from the belief (robot.json's values, no friction, no lag),
+ * with a weak prior on it, so a poorly excited direction stays at the belief; rc_ident_solve gives the estimate
+ * and a verdict (enough rows, a small residual and standard error, a physical robot). */
 #ifndef RICOCHET_IDENT_H
 #define RICOCHET_IDENT_H
 
@@ -23,7 +25,7 @@
 
 typedef struct {
     float N[RC_ID_N][RC_ID_N], r[RC_ID_N];   /* normal equations of the rows (without the prior) */
-    float ww;                                 /* sum of the squared works of the windows (the prior's scale) */
+    float ww;                                 /* sum of the squared works of the blocks (the prior's scale) */
     float yy;                                 /* sum of the squared right-hand sides (less the belief's) */
     float prior[RC_ID_N];                     /* the belief */
     /* blocks of RC_ID_WINDOW ticks: the energy basis summed over the block, and the integrals (int w2^2,
