@@ -166,7 +166,7 @@ void rc_ident_solve(const rc_ident_t *id, rc_ident_est_t *e)
             a[i][j] = id->N[i][j];
         b[i] = id->r[i];
     }
-    /* the prior: a 5 % change of each parameter (friction: a tenth of a unit) costs PRIOR_ROWS of one row's mean
+    /* the prior: a 5 % change of each parameter (friction: a tenth of a unit) costs PRIOR_ROWS of one block's mean
      * square work: enough to keep a direction the swing never excites at the belief */
     const float wr = id->rows > 0 ? id->ww / (float)id->rows : 1.0f;
     for (int i = 0; i < RC_ID_N; i++) {

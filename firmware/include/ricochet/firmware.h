@@ -47,10 +47,9 @@ typedef struct rc_config_s {
                             * With real jaws the firmware measures each gripper's own time once and uses that */
     float imu_cal;         /* s: hang still this long before the first leap to calibrate the IMU's angle offset
                             * (default 0.3; 0 = no calibration) */
-    bool id_apply;         /* fly the model identified on the bar when it is trusted and the belief is off by
-                            * more than 1 % (default true: the flight's own fit of its CoM scale needs the
-                            * hanging parameters right; model class 44/60 with it, 7/60 without, at 5815651+;
-                            * docs/robustness.md) */
+    bool id_apply;         /* fly the model identified on bar 0 when it is trusted and refutes the belief (a
+                            * base parameter 0.5 % and 3 standard errors off; default true: model class 197/200
+                            * with it at 90b1f70, docs/robustness.md) */
     uint32_t can_node;     /* CAN node id (0..15), selects the frame ids, see the DBC */
 } rc_config_t;
 
