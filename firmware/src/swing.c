@@ -60,6 +60,7 @@ void rc_pump_cfg_default(rc_pump_cfg_t *c)
     c->dd_blend = 0.05f;
     c->a_hold = 0.75f;
     c->front_frac = 0.9f;
+    c->ahead_swing = 0.75f;
     c->th2_lim = (float)RC_ROBOT_THETA2_MAX - 0.3f;
 }
 
@@ -350,7 +351,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
          * on the bare constraint, judged ahead by the time the offset takes to return (the level grows fastest
          * just before the extreme); no more than this half-swing's, nor than keeps k theta1 + b + offset within
          * th2_lim (the offset's sign is the amplitude's times p1's) */
-        const float ta = c->t_ahead + 0.5f * fabsf(p->off_prev) / c->v_off;
+        const float ta = (c->t_ahead + 0.5f * fabsf(p->off_prev) / c->v_off) * (p->from_swing ? c->ahead_swing : 1.0f);
         const float dd = p->ddlev > 0.0f ? p->ddlev : 0.0f, dl = p->dlev > 0.0f ? p->dlev : 0.0f;
         const float ahead = p->lev + dl * ta + 0.5f * dd * ta * ta;
         /* from a swing, a half-swing to a front extreme leaves the last of the climb to the back one (take-off

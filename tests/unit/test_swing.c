@@ -103,6 +103,8 @@ typedef struct {
     double e0;        /* the energy at the start */
     double ext_first; /* the level at the first extreme */
     double ext_max;   /* the highest level at the extremes after it */
+    int near_miss;    /* back extremes before the target's whose level was within 1 J of it (each costs a period) */
+    double miss_max;  /* J: the largest |level - target| of those */
 } pump_result_t;
 
 /* Deterministic sensor noise (uniform, +-amplitude) for the robustness cases. */
@@ -157,7 +159,7 @@ static pump_result_t pump_run(const double x0[4], double blend_tb, float e_targe
     const rc_joint_t j0 = joints(&s);
     rc_pump_reset(&p, rc_model_energy(&m, &j0));
     const float by0 = j0.th2 - (con_k * j0.th1 + con_b), bdy0 = j0.dth2 - con_k * j0.dth1;
-    pump_result_t res = {-1, 0, 0, 0, 0, 0, 0, 0, 0, -1, 0, 0, 0};
+    pump_result_t res = {-1, 0, 0, 0, 0, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0};
     res.e0 = rc_model_energy(&m, &j0);
     double sat = 0.0;
     int sgn_last = 0, n_ext = 0;
@@ -207,6 +209,10 @@ static pump_result_t pump_run(const double x0[4], double blend_tb, float e_targe
             if (n_ext == 1)
                 res.ext_first = p.e_ext;
             sgn_last = p.sgn;
+        }
+        if (p.back_extreme && !p.at_target && res.t_reach < 0 && fabs((double)p.e_ext - (double)e_target) <= 1.0) {
+            res.near_miss++;
+            res.miss_max = fmax(res.miss_max, fabs((double)p.e_ext - (double)e_target));
         }
         if (p.back_extreme && p.at_target && res.t_reach < 0) {
             res.t_reach = i * 1e-3;
@@ -475,8 +481,8 @@ static void test_pump_from_swing(void **st)
     static const double arm[][3] = {{0.0, 0.0, 0.0}, {0.6, -3.0, 0.3}, {-0.8, 4.0, 0.3}};
     enum { N = 5 * 6 * 6 * 3 };
     static double ts[N], th[N];
-    int n = 0, nh = 0;
-    double tau = 0.0, sat = 0.0, rate = 0.0, th2 = 0.0, th1 = 0.0;
+    int n = 0, nh = 0, n_miss = 0;
+    double tau = 0.0, sat = 0.0, rate = 0.0, th2 = 0.0, th1 = 0.0, miss = 0.0;
     printf("from E (J) to target (J): climb fastest..slowest s [per-half-swing law, at the bottom and the front "
            "extreme]\n");
     for (unsigned li = 0; li < sizeof levels / sizeof levels[0]; li++)
@@ -509,6 +515,10 @@ static void test_pump_from_swing(void **st)
                     th2 = fmax(th2, r.th2_max);
                     th1 = fmax(th1, r.th1_max);
                     ts[n++] = r.t_reach;
+                    if (r.near_miss > 0) {
+                        n_miss++;
+                        miss = fmax(miss, r.miss_max);
+                    }
                     tw = fmax(tw, r.t_reach);
                     tb = fmin(tb, r.t_reach);
                     if (ai == 0 && (pi == 0 || pi == 4)) {
@@ -529,8 +539,13 @@ static void test_pump_from_swing(void **st)
            "the limit %.3f s at most), |theta2'| %.1f rad/s, |theta2| %.0f deg, |theta1| %.2f rad. Per-half-swing "
            "law, %d starts: median %.2f s, worst %.2f s\n", n, ts[n / 2], ts[(9 * n) / 10], ts[n - 1], tau, sat,
            rate, th2 * 180 / 3.14159265, th1, nh, th[nh / 2], th[nh - 1]);
+    printf("climb from a swing: %d of %d starts meet a back extreme within 1 J of the target but outside 0.15 J "
+           "before reaching it (a period lost each), the worst %.3f J off\n", n_miss, n, miss);
     assert_true(ts[n / 2] <= 3.0);
     assert_true(ts[(9 * n) / 10] <= 5.5);
+    /* a back extreme within a joule of the target but outside the tolerance: at most 12 % of the starts (14.3 %,
+     * 77 of 540, with the level judged as far ahead as from rest; 58 now) */
+    assert_true(n_miss * 100 <= 12 * n);
 }
 
 /* The barrier (stepped cosines) equals the same 48-sample maximum of rc_model_potential, for several

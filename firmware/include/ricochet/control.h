@@ -69,6 +69,9 @@ typedef struct {
     float a_hold;     /* rad: the climb's largest amplitude once the last extreme was within reach_margin of the target */
     float front_frac; /* the climb from a swing pumps to this fraction of the target at most on a half-swing to a
                        * front extreme (the back one, where take-off starts, makes the last of it) */
+    float ahead_swing; /* the climb from a swing judges the level this fraction as far ahead as from rest (its
+                        * half-swings, cut from a larger swing, were cut early: most first back extremes missed were
+                        * short) */
     float th2_lim;    /* rad: the climb keeps k theta1 + b + offset within +-th2_lim */
 } rc_pump_cfg_t;
 
