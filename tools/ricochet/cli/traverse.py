@@ -68,6 +68,9 @@ def add_arguments(p):
                    help="planner processes with --no-chain (default 2)")
     p.add_argument("--no-chain", action="store_true",
                    help="plan each leap alone, not from the swing the previous catch leaves")
+    p.add_argument("--replan", action="store_true",
+                   help="once the firmware flies its identified robot, plan each later leap again for it before "
+                        "arming it (a plan it refuses for that robot is planned again either way)")
     p.add_argument("--no-animation", action="store_true", help="skip the animated GIF")
     p.add_argument("--quiet", action="store_true", help="no progress display, only the result")
 
@@ -193,13 +196,13 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress, gaps=None):
+    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False):
         self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
-        self.gaps = gaps
+        self.gaps, self.replan = gaps, replan
         self.ids = [PLAN_ID_BASE + i + 1 for i in range(len(blobs))]
         # the robot the firmware identified on bar 0 (TelIdent: A, C, P, Q, while its TelIdentFit says it flies
-        # it): a plan made for the belief that it refuses for that robot is made again for it, and so is every
-        # later one
+        # it): a plan made for the belief that it refuses for that robot is made again for it; with replan, every
+        # later leap is, before it is armed (off by default: on the one robot measured it cost the catch, below)
         self.ident, self.ident_applied = None, False
         self.replanned = set()
         self.phase, self.fault, self.leaps_done, self.armed_id = "HANG", 0, 0, 0
@@ -301,7 +304,7 @@ class Follower:
             settled = self.phase == "HANG" or (self.t_swing is not None and self.t_robot - self.t_swing >= self.dwell)
             if i > 0 and not settled:
                 return
-            if i > 0 and self._replan(i):
+            if i > 0 and self.replan and self._replan(i):
                 self.loaded = i   # the robot flies the identified model: this leap planned for it, downloaded, armed
                 return
             try:
@@ -390,7 +393,7 @@ def fly(course, blobs, flown_bars, out, args, progress):
     try:
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
-            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps())
+            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan)
             last_frame = time.monotonic()
             while proc.poll() is None:
                 got = False
