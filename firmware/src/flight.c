@@ -283,9 +283,9 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
         f->fit_n = 1u;
         return;
     }
-    /* link 1's increment from its rate (the gyro's trapezoid: 0.05 rad/s of white noise integrates to 0.2 mrad
-     * over a window, where the IMU's 2 mrad angles differenced gave 2.8 mrad and, being in both sides of the
-     * row, biased h by 1-2 %); the shoulder's from its angle (the encoder) */
+    /* link 1's increment from its rate (the gyro's trapezoid: by the realistic sensor figures 0.05 rad/s of white
+     * noise integrates to 0.2 mrad over a window, where the IMU's 2 mrad angles differenced give 2.8 mrad, on
+     * both sides of the row); the shoulder's from its angle (the encoder) */
     const float d1 = 0.5f * (s->dth1 + f->w_prev[0]) * dt, d2 = s->th2 - f->w_prev[1];
     f->w_acc[0] += d1;
     f->w_acc[1] += d2;

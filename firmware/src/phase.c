@@ -220,8 +220,8 @@ static void rates_from_sample(rc_behaviour_t *b, const rc_inputs_t *in)
     b->energy = rc_model_energy(&b->model[b->holding], &b->js);
 }
 
-/* The sample itself in the model frame (no estimate): what the identification's rows are made of, so a model
- * that is off does not colour them through the estimator's prediction. */
+/* The sample itself in the model frame (no estimate): the identification's shoulder increments and the flight's
+ * fit are made of it, so a model that is off does not colour them through the estimator's prediction. */
 static rc_joint_t raw_joint(const rc_behaviour_t *b, const rc_inputs_t *in)
 {
     float z[4];
@@ -365,6 +365,17 @@ static float friction_comp(const rc_behaviour_t *b)
     return b->fric_cv * w + b->fric_cc * rc_tanhf(w / FRIC_EPS);
 }
 
+/* The estimate's largest relative distance from the identification's prior (the model it started from). */
+static float est_off(const rc_behaviour_t *b)
+{
+    float off = 0.0f;
+    for (int i = 0; i < 4; i++) {
+        const float d = fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f);
+        off = d > off ? d : off;
+    }
+    return off;
+}
+
 /* Each ID_EVERY of pumping: solve the identification; a trusted estimate becomes the robot the firmware flies. */
 static void identify(rc_behaviour_t *b)
 {
@@ -376,20 +387,17 @@ static void identify(rc_behaviour_t *b)
         return;
     b->fric_cv = b->id_est.x[4] > 0.0f ? b->id_est.x[4] : 0.0f;
     b->fric_cc = b->id_est.x[5] > 0.0f ? b->id_est.x[5] : 0.0f;
-    /* the model only when the swing says the belief is off by more than the identification resolves (about
-     * 0.5 %, tests/unit/test_ident.c): the flight's rotation goes with the inertias, and a 0.2 % change of them
-     * moves the catch by centimetres, so a belief that is right is kept as it is */
-    /* the belief is refuted when a base parameter is both ID_APPLY_MIN and ID_SIGMAS standard errors off it */
-    float off = 0.0f;
+    /* the model only when the swing refutes the belief: a base parameter both ID_APPLY_MIN and ID_SIGMAS standard
+     * errors off it (the flight's rotation goes with the inertias, and a 0.2 % change of them moves the catch
+     * by centimetres, so a belief that is right is kept as it is) */
     bool refuted = false;
-    for (int i = 0; i < 4; i++) {
-        const float d = fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f);
-        off = d > off ? d : off;
-        refuted = refuted || (d >= ID_APPLY_MIN && fabsf(b->id_est.x[i] - b->ident.prior[i]) > ID_SIGMAS * b->id_est.se[i]);
-    }
-    /* flown only from the first bar's pump from rest (the longest and cleanest excitation): the estimates from
-     * later bars, after a catch, came out up to 1 % off with a 0.1 % standard error on the nominal robot (not
-     * yet understood), so they are reported, not flown */
+    for (int i = 0; i < 4; i++)
+        refuted = refuted || (fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f) >= ID_APPLY_MIN
+                              && fabsf(b->id_est.x[i] - b->ident.prior[i]) > ID_SIGMAS * b->id_est.se[i]);
+    const float off = est_off(b);
+    /* flown only from the first bar's pump from rest (the longest and cleanest excitation): a later bar's pump,
+     * 3-6 s after a catch, gives fewer rows than the estimate needs, and flying them did not help the traverse
+     * (docs/robustness.md); they are reported */
     if (b->leaps_done > 0)
         return;
     /* how well the model flown is known (the flight's CoM scale weighs by it): a belief the estimate confirmed
@@ -426,10 +434,7 @@ static bool ident_allows(const rc_behaviour_t *b)
         return true;
     if (b->id_est.rows == 0)
         return false;   /* no estimate yet */
-    for (int i = 0; i < 4; i++)
-        if (fabsf(b->id_est.x[i] / b->ident.prior[i] - 1.0f) >= ID_APPLY_MIN)
-            return false;
-    return true;
+    return est_off(b) < ID_APPLY_MIN;
 }
 
 static float swing_torque(rc_behaviour_t *b, float e_target, float e_cap)
@@ -741,9 +746,8 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
                                   * model), not in a tick that changed phase (the tick budget), the torque that
                                   * acted over the last tick */
         const float tp = b->tau > TAU_MAX ? TAU_MAX : (b->tau < -TAU_MAX ? -TAU_MAX : b->tau);
-        /* the sampled angles (their increments make the work), the estimate's rates (the energy at the windows'
-         * ends: a raw differenced rate's noise there scaled the whole estimate down by 2-4 % under the
-         * realistic noise, the errors-in-variables bias of least squares) */
+        /* the energy from the estimate at the tick (angles and rates at one instant: sampled angles beside
+         * predicted rates put the sample age between them), the work from the sampled shoulder's increments */
         rc_ident_tick(&b->ident, &b->js, raw_joint(b, in).th2, tp, b->period);
     }
     b->tau = tau;

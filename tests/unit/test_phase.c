@@ -629,23 +629,29 @@ static void test_dead_actuator_faults(void **st)
     }
 }
 
+/* The planner's plan PLANS[c] as the firmware's plan (what the download's validation would store). */
+static void plan_of(rc_plan_t *p, unsigned c, uint32_t id)
+{
+    memset(p, 0, sizeof *p);
+    p->plan_id = id; p->n_takeoff = (uint8_t)PLANS[c].nto; p->n_flight = (uint8_t)PLANS[c].nfl;
+    p->flags = RC_PLAN_FLAG_C1;
+    p->d = PLANS[c].d; p->h = PLANS[c].h; p->k = PLANS[c].k; p->b = PLANS[c].b; p->e_pump = PLANS[c].e_pump;
+    p->theta1_to = PLANS[c].theta1_to; p->theta10 = PLANS[c].theta10; p->theta20 = PLANS[c].theta20;
+    p->dtheta10 = PLANS[c].dtheta10; p->dtheta20 = PLANS[c].dtheta20; p->theta1f = PLANS[c].theta1f;
+    p->theta2f = PLANS[c].theta2f; p->tf = PLANS[c].tf;
+    memcpy(p->to_theta2, PLANS[c].to_y, sizeof p->to_theta2);
+    memcpy(p->to_slope, PLANS[c].to_m, sizeof p->to_slope);
+    memcpy(p->fl_theta2, PLANS[c].fl_y, sizeof p->fl_theta2);
+    memcpy(p->fl_dtheta2, PLANS[c].fl_m, sizeof p->fl_dtheta2);
+}
+
 /* Plans from the take-off planner itself, d = 2.5 .. 8 m, flown from hanging at rest to a swing on bar B. */
 static void test_planner_plans_fly(void **st)
 {
     (void)st;
     for (unsigned c = 0; c < sizeof PLANS / sizeof PLANS[0]; c++) {
         static rc_plan_t p;
-        memset(&p, 0, sizeof p);
-        p.plan_id = 100 + c; p.n_takeoff = (uint8_t)PLANS[c].nto; p.n_flight = (uint8_t)PLANS[c].nfl;
-        p.flags = RC_PLAN_FLAG_C1;
-        p.d = PLANS[c].d; p.h = PLANS[c].h; p.k = PLANS[c].k; p.b = PLANS[c].b; p.e_pump = PLANS[c].e_pump;
-        p.theta1_to = PLANS[c].theta1_to; p.theta10 = PLANS[c].theta10; p.theta20 = PLANS[c].theta20;
-        p.dtheta10 = PLANS[c].dtheta10; p.dtheta20 = PLANS[c].dtheta20; p.theta1f = PLANS[c].theta1f;
-        p.theta2f = PLANS[c].theta2f; p.tf = PLANS[c].tf;
-        memcpy(p.to_theta2, PLANS[c].to_y, sizeof p.to_theta2);
-        memcpy(p.to_slope, PLANS[c].to_m, sizeof p.to_slope);
-        memcpy(p.fl_theta2, PLANS[c].fl_y, sizeof p.fl_theta2);
-        memcpy(p.fl_dtheta2, PLANS[c].fl_m, sizeof p.fl_dtheta2);
+        plan_of(&p, c, 100 + c);
         static loop_t L;
         loop_init(&L);
         sim_add_bar(&L.sim, p.d, p.h);
@@ -689,17 +695,7 @@ static void test_first_leap_waits_for_the_identification(void **st)
     (void)st;
     const unsigned c = 3; /* d = 6 m, h = 0 */
     static rc_plan_t p;
-    memset(&p, 0, sizeof p);
-    p.plan_id = 200; p.n_takeoff = (uint8_t)PLANS[c].nto; p.n_flight = (uint8_t)PLANS[c].nfl;
-    p.flags = RC_PLAN_FLAG_C1;
-    p.d = PLANS[c].d; p.h = PLANS[c].h; p.k = PLANS[c].k; p.b = PLANS[c].b; p.e_pump = PLANS[c].e_pump;
-    p.theta1_to = PLANS[c].theta1_to; p.theta10 = PLANS[c].theta10; p.theta20 = PLANS[c].theta20;
-    p.dtheta10 = PLANS[c].dtheta10; p.dtheta20 = PLANS[c].dtheta20; p.theta1f = PLANS[c].theta1f;
-    p.theta2f = PLANS[c].theta2f; p.tf = PLANS[c].tf;
-    memcpy(p.to_theta2, PLANS[c].to_y, sizeof p.to_theta2);
-    memcpy(p.to_slope, PLANS[c].to_m, sizeof p.to_slope);
-    memcpy(p.fl_theta2, PLANS[c].fl_y, sizeof p.fl_theta2);
-    memcpy(p.fl_dtheta2, PLANS[c].fl_m, sizeof p.fl_dtheta2);
+    plan_of(&p, c, 200);
     double pump_s[2];
     for (int heavy = 0; heavy < 2; heavy++) {
         static loop_t L;

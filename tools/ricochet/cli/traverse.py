@@ -202,7 +202,7 @@ class Follower:
         self.ids = [PLAN_ID_BASE + i + 1 for i in range(len(blobs))]
         # the robot the firmware identified on bar 0 (TelIdent: A, C, P, Q, while its TelIdentFit says it flies
         # it): a plan made for the belief that it refuses for that robot is made again for it; with replan, every
-        # later leap is, before it is armed (off by default: on the one robot measured it cost the catch, below)
+        # later leap is, before it is armed (off by default: on the one robot measured it cost the catch, docs/demo.md)
         self.ident, self.ident_applied = None, False
         self.replanned = set()
         self.phase, self.fault, self.leaps_done, self.armed_id = "HANG", 0, 0, 0
