@@ -100,6 +100,16 @@ void sil_leaps_update(sil_leaps_t *L, const sil_tick_t *k)
     }
     if (lp->released && !lp->caught) {
         int free_grip = 1 - lp->grip;
+        if (k->flight_belief && lp->from_bar >= 0) {
+            const float *fb = k->flight_belief;
+            sil_vec2_t a = p->bar[lp->from_bar];
+            lp->launch_com_err[0] = fb[0] - (k->m->com.x - a.x);
+            lp->launch_com_err[1] = fb[1] - (k->m->com.y - a.y);
+            lp->launch_vel_err[0] = fb[2] - k->m->vcom.x;
+            lp->launch_vel_err[1] = fb[3] - k->m->vcom.y;
+            lp->com_scale = fb[4];
+            lp->have_launch = true;
+        }
         if (lp->to_bar >= 0) {
             sil_vec2_t tip = k->m->tip[free_grip], b = p->bar[lp->to_bar];
             double dist = hypot(tip.x - b.x, tip.y - b.y);

@@ -17,6 +17,10 @@ typedef struct {
     double miss_m, catch_speed, closest_m;
     double peak_torque, peak_rate;
     float release_err[4], correction;
+    /* the firmware's flight belief against the plant, at the last flight tick: the CoM (relative to the take-off
+     * bar) and its velocity, belief minus truth, and the CoM scale the flight fit used */
+    bool have_launch;
+    double launch_com_err[2], launch_vel_err[2], com_scale;
     int phase_end, fault_end;
     double settle_s, e_catch, e_settle_max;   /* peak energy in the first / the last second after the catch */
     bool held, stable, have_e_catch;
@@ -42,6 +46,8 @@ typedef struct {
     int catch_grip, catch_bar;
     double catch_dist, catch_speed;
     double energy_rest;         /* energy above hanging at rest on the bar held */
+    const float *flight_belief; /* in flight: the firmware's CoM (x, y) and velocity relative to the take-off bar
+                                 * at this tick, and its CoM scale (5); NULL otherwise */
 } sil_tick_t;
 
 void sil_leaps_init(sil_leaps_t *L, double settle);

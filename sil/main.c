@@ -185,6 +185,9 @@ static json_t *plant_json(const sil_robot_t *r, const sil_sensor_opts_t *s)
         { "grip_close_s", r->grip_close_s }, { "latency_s", s->latency_s },
         { "encoder_counts_per_rev", s->encoder_counts }, { "imu_noise_rad", s->imu_noise },
         { "imu_rate_noise_rad_s", s->imu_rate_noise }, { "imu_bias_rad", s->imu_bias }, { "can_loss", s->can_loss },
+        { "imu_acc_noise_m_s2", s->imu_acc_noise }, { "imu_acc_bias_x_m_s2", s->imu_acc_bias[0] },
+        { "imu_acc_bias_y_m_s2", s->imu_acc_bias[1] }, { "imu_acc_scale_x", s->imu_acc_scale[0] },
+        { "imu_acc_scale_y", s->imu_acc_scale[1] },
     };
     for (size_t i = 0; i < sizeof kv / sizeof kv[0]; i++) json_object_set_new(o, kv[i].k, json_real(kv[i].v));
     return o;
@@ -216,6 +219,13 @@ static json_t *leap_json(const sil_leap_t *lp)
     for (int i = 0; i < 4; i++) json_array_append_new(re, num_or_null(lp->release_err[i]));
     json_object_set_new(o, "release_err", re);
     json_object_set_new(o, "correction", num_or_null(lp->correction));
+    if (lp->have_launch) {
+        json_t *la = json_object();
+        json_object_set_new(la, "com_err_mm", json_pack("[f, f]", lp->launch_com_err[0] * 1e3, lp->launch_com_err[1] * 1e3));
+        json_object_set_new(la, "vel_err_mm_s", json_pack("[f, f]", lp->launch_vel_err[0] * 1e3, lp->launch_vel_err[1] * 1e3));
+        json_object_set_new(la, "com_scale", json_real(lp->com_scale));
+        json_object_set_new(o, "launch", la);
+    } else json_object_set_new(o, "launch", json_null());
     json_object_set_new(o, "settle_s", lp->caught ? json_real(lp->settle_s) : json_null());
     json_object_set_new(o, "stable", json_boolean(lp->caught && lp->stable));
     json_object_set_new(o, "energy_after_catch", lp->have_e_catch ? json_real(lp->e_catch) : json_null());
@@ -233,6 +243,19 @@ typedef struct {
     const rc_behaviour_t *beh;   /* what the firmware found out about the robot */
     int id_grip;                 /* the gripper that held when the identification was last solved */
 } summary_in_t;
+
+/* The firmware's flight belief at this tick (its ballistic CoM from the release state it flies, at the firmware's
+ * plant's time since release) in the SIL's frame: x along the course, y up, relative to the take-off bar. */
+static void flight_belief(const rc_behaviour_t *b, double t_plant, float fb[5])
+{
+    const rc_flight_t *f = &b->flight;
+    const float tf = (float)(t_plant - b->t_release);   /* the plant's state is a tick ahead of the firmware's */
+    fb[0] = f->x0 + f->vx0 * tf;
+    fb[1] = f->y0 + f->vy0 * tf - 0.5f * f->g * tf * tf;
+    fb[2] = f->vx0;
+    fb[3] = f->vy0 - f->g * tf;
+    fb[4] = f->com_scale;
+}
 
 /* A solve of the identification happened since `seen` (field by field: a struct's padding is not compared). */
 static bool id_changed(const rc_ident_est_t *seen, const rc_ident_est_t *now)
@@ -515,9 +538,12 @@ int main(int argc, char **argv)
         int holding = plant.hold_bar[0] >= 0 ? 0 : plant.hold_bar[1] >= 0 ? 1 : -1;
         if (holding >= 0) { model_grip = holding; last_bar = plant.hold_bar[holding]; }
         double e_rest = m.energy - rest_energy(&plant, model_grip, last_bar);
+        float fb[5];
+        const bool in_flight = rc_fw_phase(&fw) == RC_PHASE_FLIGHT;
+        if (in_flight) flight_belief(&fw.beh, m.t, fb);
         sil_tick_t tk = { .t = m.t, .plant = &plant, .m = &m, .phase = rc_fw_phase(&fw), .fault = rc_fw_fault(&fw),
                           .release_err = fw.tel.release_err, .correction = fw.tel.correction,
-                          .released = released, .caught = ev.caught, .catch_grip = ev.grip, .catch_bar = ev.bar,
+                          .flight_belief = in_flight ? fb : NULL, .released = released, .caught = ev.caught, .catch_grip = ev.grip, .catch_bar = ev.bar,
                           .catch_dist = ev.dist, .catch_speed = ev.speed, .energy_rest = e_rest };
         sil_leap_t *before = sil_leaps_current(&leaps);
         bool was_ended = before ? before->ended : true;

@@ -317,6 +317,7 @@ static void place_bodies(sil_plant_t *p, double xa, double ya, double phi_a, dou
     p->phi_unwrap = phi_a;
     p->jaws_at[0] = p->jaws_at[1] = INFINITY;
     p->have_prev = false;
+    p->acc_have_prev = false;
     p->meas_valid = false;
     memset(&p->ev, 0, sizeof p->ev);
 }
@@ -512,6 +513,26 @@ void sil_plant_measure(sil_plant_t *p, sil_meas_t *out)
     sil_vec2_t vc[2] = { { v[0][0], v[0][1] }, { v[1][0], v[1][1] } };
     m->com = scl(add(scl(c[0], r->m[0]), scl(c[1], r->m[1])), 1.0 / M);
     m->vcom = scl(add(scl(vc[0], r->m[0]), scl(vc[1], r->m[1])), 1.0 / M);
+    /* the accelerometer at gripper a: its velocity change over the period since the last measure, less gravity,
+     * in link a's frame at the period's mid angle (what a delta-velocity IMU output gives) */
+    {
+        sil_vec2_t ra = sub(m->tip[0], c[0]);
+        sil_vec2_t va = { v[0][0] - v[0][5] * ra.y, v[0][1] + v[0][5] * ra.x };
+        sil_vec2_t f = { 0.0, r->g };
+        double ph = m->phi_a;
+        if (p->acc_have_prev && p->t > p->acc_t_prev) {
+            const double dt = p->t - p->acc_t_prev;
+            f.x += (va.x - p->acc_v_prev.x) / dt;
+            f.y += (va.y - p->acc_v_prev.y) / dt;
+            ph = 0.5 * (m->phi_a + p->acc_phi_prev);
+        }
+        m->acc_a[0] = f.x * sin(ph) - f.y * cos(ph);
+        m->acc_a[1] = f.x * cos(ph) + f.y * sin(ph);
+        p->acc_v_prev = va;
+        p->acc_phi_prev = m->phi_a;
+        p->acc_t_prev = p->t;
+        p->acc_have_prev = true;
+    }
     sil_vec2_t vsc = { (r->m[0] * vs[0][0] + r->m[1] * vs[1][0]) / M, (r->m[0] * vs[0][1] + r->m[1] * vs[1][1]) / M };
     m->H = 0.0;
     m->energy = 0.0;

@@ -51,6 +51,9 @@ typedef struct {
     sil_vec2_t tip[2];      /* gripper tips */
     sil_vec2_t com, vcom;   /* system CoM and its velocity */
     double H;               /* angular momentum about the system CoM, kg m^2/s (z) */
+    double acc_a[2];        /* the IMU's accelerometer at gripper a: the mean specific force (acceleration less
+                             * gravity) over the last period, in link a's frame: [0] along link a (gripper a ->
+                             * shoulder), [1] across it (CCW), m/s^2 */
     double energy;          /* kinetic + potential, J, potential zero at y = 0 */
 } sil_meas_t;
 
@@ -77,6 +80,9 @@ typedef struct {
     bool have_prev;
     double phi_unwrap;       /* continuous phi_a */
     sil_catch_t ev;
+    sil_vec2_t acc_v_prev;   /* gripper a's velocity, angle and time at the previous measure (the accelerometer) */
+    double acc_phi_prev, acc_t_prev;
+    bool acc_have_prev;
     sil_meas_t meas;         /* cache of sil_plant_measure for the current state */
     bool meas_valid;
     bool released[2];        /* a release happened in the last sil_plant_set_grip */

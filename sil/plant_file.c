@@ -23,6 +23,8 @@ FIELD(f_sv, r->shoulder_viscous) FIELD(f_sc, r->shoulder_coulomb) FIELD(f_bv, r-
 FIELD(f_lag, r->motor_lag_s) FIELD(f_rip, r->torque_ripple) FIELD(f_grip, r->grip_close_s)
 FIELD(f_lat, s->latency_s) FIELD(f_enc, s->encoder_counts) FIELD(f_in, s->imu_noise)
 FIELD(f_irn, s->imu_rate_noise) FIELD(f_ib, s->imu_bias) FIELD(f_can, s->can_loss)
+FIELD(f_an, s->imu_acc_noise) FIELD(f_abx, s->imu_acc_bias[0]) FIELD(f_aby, s->imu_acc_bias[1])
+FIELD(f_asx, s->imu_acc_scale[0]) FIELD(f_asy, s->imu_acc_scale[1])
 
 static const plant_key_t KEYS[] = {
     { "m1", 0, 100, true, f_m1, "kg" }, { "l1", 0, 10, true, f_l1, "m" }, { "lc1", 0, 10, true, f_lc1, "m" },
@@ -37,6 +39,9 @@ static const plant_key_t KEYS[] = {
     { "encoder_counts_per_rev", 16, 16777216, false, f_enc, "counts" },
     { "imu_noise_rad", 0, 0.1, false, f_in, "rad" }, { "imu_rate_noise_rad_s", 0, 5, false, f_irn, "rad/s" },
     { "imu_bias_rad", -0.1, 0.1, false, f_ib, "rad" }, { "can_loss", 0, 0.5, false, f_can, "fraction" },
+    { "imu_acc_noise_m_s2", 0, 5, false, f_an, "m/s^2" }, { "imu_acc_bias_x_m_s2", -2, 2, false, f_abx, "m/s^2" },
+    { "imu_acc_bias_y_m_s2", -2, 2, false, f_aby, "m/s^2" },
+    { "imu_acc_scale_x", -0.2, 0.2, false, f_asx, "fraction" }, { "imu_acc_scale_y", -0.2, 0.2, false, f_asy, "fraction" },
 };
 #define N_KEYS (sizeof KEYS / sizeof KEYS[0])
 

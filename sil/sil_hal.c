@@ -7,7 +7,7 @@
 
 #include "ricochet/hal.h"
 
-typedef struct { double phi_a, dphi_a, q, dq; } sample_t;
+typedef struct { double phi_a, dphi_a, q, dq, acc[2]; } sample_t;
 
 static struct {
     sil_plant_t *plant;
@@ -68,7 +68,7 @@ void rc_hal_read(rc_inputs_t *in)
 {
     sil_meas_t m;
     sil_plant_measure(hal.plant, &m);
-    sample_t s = { m.phi_a, m.dphi_a, m.q, m.dq };
+    sample_t s = { m.phi_a, m.dphi_a, m.q, m.dq, { m.acc_a[0], m.acc_a[1] } };
     if (hal.o.noise_angle > 0.0 || hal.o.noise_rate > 0.0) {
         s.phi_a += hal.o.noise_angle * gauss();
         s.q += hal.o.noise_angle * gauss();
@@ -88,11 +88,18 @@ void rc_hal_read(rc_inputs_t *in)
         d.dphi_a += f * (o->dphi_a - d.dphi_a);
         d.q += f * (o->q - d.q);
         d.dq += f * (o->dq - d.dq);
+        for (int i = 0; i < 2; i++) d.acc[i] += f * (o->acc[i] - d.acc[i]);
     }
     /* the IMU (link a): noise and bias on its angle, noise on its rate */
     if (hal.o.imu_noise > 0.0) d.phi_a += hal.o.imu_noise * gauss();
     if (hal.o.imu_rate_noise > 0.0) d.dphi_a += hal.o.imu_rate_noise * gauss();
     d.phi_a += hal.o.imu_bias;
+    /* its accelerometer: a gain error, a constant offset and noise on each axis */
+    for (int i = 0; i < 2; i++) {
+        d.acc[i] *= 1.0 + hal.o.imu_acc_scale[i];
+        if (hal.o.imu_acc_noise > 0.0) d.acc[i] += hal.o.imu_acc_noise * gauss();
+        d.acc[i] += hal.o.imu_acc_bias[i];
+    }
     /* the shoulder encoder: whole counts; the port differentiates them for the rate */
     if (hal.enc_step > 0.0) {
         double qe = hal.enc_step * floor(d.q / hal.enc_step + 0.5);
@@ -109,6 +116,9 @@ void rc_hal_read(rc_inputs_t *in)
     in->dphi_a = (float)d.dphi_a;
     in->q = (float)d.q;
     in->dq = (float)d.dq;
+    in->acc_a[0] = (float)d.acc[0];
+    in->acc_a[1] = (float)d.acc[1];
+    in->acc_ok = true;
     for (int i = 0; i < 2; i++) {
         in->grip_closed[i] = sil_plant_jaws_closed(hal.plant, i);
         in->grip_on_bar[i] = hal.plant->hold_bar[i] >= 0;

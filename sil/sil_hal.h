@@ -20,6 +20,9 @@ typedef struct {
                              * dq is the difference of two quantised readings over the period */
     double imu_noise, imu_rate_noise;   /* rad, rad/s: std dev of the IMU's angle and rate noise (phi_a) */
     double imu_bias;      /* rad: constant offset of the IMU's angle */
+    double imu_acc_noise; /* m/s^2: std dev of the accelerometer's noise, each axis */
+    double imu_acc_bias[2]; /* m/s^2: constant offsets of the accelerometer's axes (along, across link a) */
+    double imu_acc_scale[2];/* fraction: each axis' gain error (reads (1 + scale) x the specific force) */
     double can_loss;      /* fraction of CAN frames lost, each way */
     uint64_t seed;        /* noise generator seed: same seed, same noise */
 } sil_sensor_opts_t;

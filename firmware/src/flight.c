@@ -68,6 +68,14 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->com_scale = 1.0f;
     f->tip_a = m->tip_a;
     f->tip_b = m->tip_b;
+    f->u1 = m->P / m->M;
+    f->u2 = m->Q / m->M;
+    f->l1 = m->l1;
+    f->l2 = m->l2;
+    f->relf = *s;
+    f->acc_ref = false;
+    f->acc_fitted = false;
+    f->acc_n = 0u;
     f->g = m->g;
     f->k = rc_model_fly_coef(m);
     f->rel_k = f->k;
@@ -250,8 +258,8 @@ static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1,
         p[i] = keep;
         var += si * si * f->model_var;
     }
-    if (!(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var >= 0.0f))
-        return;
+    if (f->acc_fitted || !(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var >= 0.0f))
+        return;   /* (the accelerometer sees the CoM itself) */
     const float vp = SCALE_PRIOR_SD * SCALE_PRIOR_SD;
     const float fused = 1.0f + (sc - 1.0f) * vp / (vp + var);
     f->com_scale = fused;
@@ -259,6 +267,8 @@ static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1,
     f->vx0 = fused * f->vx0m; f->vy0 = fused * f->vy0m;
     f->tip_a = m->l1 - fused * m->P / m->M;
     f->tip_b = m->l2 - fused * m->Q / m->M;
+    f->u1 = fused * m->P / m->M;
+    f->u2 = fused * m->Q / m->M;
 }
 
 /* The rotation in flight depends on the inertia ratios only: with H = c1 [(c2 + c3 cos) w1 + (c4 + c5 cos) w2]
@@ -337,6 +347,146 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
     com_scale_from_ratios(f, m, p1, p2, vb, vg);
 }
 
+/* ---- the accelerometer: where the CoM is ----
+ * In free flight the CoM falls with g, so the IMU's specific force is the second derivative of the sensor's offset
+ * from the CoM, r(t) = K(t) - u1 e1(t) - u2 e12(t) (e1, e12: the links' unit vectors; K = 0 with the sensor at
+ * gripper 1, K = l1 e1 + l2 e12 with it at link 2's end). Rotated into the world with link a's angle and
+ * integrated twice from a reference sample, D(t) = r(t) - r(0) - r'(0) t, so
+ *   D(t) - K(t) = -u1 e1(t) - u2 e12(t) + a + b t,   a = -r(0), b = -r'(0):
+ * linear in (u1, u2, a, b) and made of angles only (no rate, no differencing). u1 = P/M and u2 = Q/M are the
+ * CoM's offsets the hanging model knows only through the weighed mass, and they fix the parabola (a 0.5 % heavier
+ * robot launched 35 mm/s slow on a 7 m leap). Least squares with the model's u as a prior of ACC_U_SD. */
+#define ACC_ROW_SD 2e-3f   /* m: a row's error (2 mrad of IMU angle over 0.75 m; the integrals' noise is less) */
+#define ACC_U_SD 0.01f     /* the prior's spread of u1, u2, relative */
+#define ACC_AB_SD 0.1f     /* m, m/s: the prior's spread of a, b (weak: the data decide) */
+#define ACC_MIN_TICKS 100u /* the fit flies from 0.1 s of samples on */
+#define ACC_SOLVE_EVERY 16u
+#define ACC_SOLVE_PHASE 8u /* between the rotation fit's solves (the tick budget) */
+#define ACC_RANGE 0.05f    /* a fitted u this far (relative) from the model's is not believed */
+
+/* The release CoM state and the lever arms from u1, u2 and the fused release state. */
+static void apply_com(rc_flight_t *f)
+{
+    const rc_joint_t *r = &f->relf;
+    float s1, c1, s12, c12;
+    rc_sincosf(r->th1, &s1, &c1);
+    rc_sincosf(r->th1 + r->th2, &s12, &c12);
+    const float w12 = r->dth1 + r->dth2;
+    f->x0 = f->u1 * s1 + f->u2 * s12;
+    f->y0 = -(f->u1 * c1 + f->u2 * c12);
+    f->vx0 = f->u1 * c1 * r->dth1 + f->u2 * c12 * w12;
+    f->vy0 = f->u1 * s1 * r->dth1 + f->u2 * s12 * w12;
+    f->tip_a = f->l1 - f->u1;
+    f->tip_b = f->l2 - f->u2;
+}
+
+/* Cholesky solve of the 6 x 6 symmetric positive definite system a x = b (lower triangle of a used), in place;
+ * false if it is not positive definite. */
+static bool spd_solve6(float a[6][6], float b[6])
+{
+    for (int j = 0; j < 6; j++) {
+        float d = a[j][j];
+        for (int k = 0; k < j; k++)
+            d -= a[j][k] * a[j][k];
+        if (!(d > 0.0f))
+            return false;
+        a[j][j] = sqrtf(d);
+        for (int i = j + 1; i < 6; i++) {
+            float v = a[i][j];
+            for (int k = 0; k < j; k++)
+                v -= a[i][k] * a[j][k];
+            a[i][j] = v / a[j][j];
+        }
+    }
+    for (int i = 0; i < 6; i++) {
+        for (int k = 0; k < i; k++)
+            b[i] -= a[i][k] * b[k];
+        b[i] /= a[i][i];
+    }
+    for (int i = 5; i >= 0; i--) {
+        for (int k = i + 1; k < 6; k++)
+            b[i] -= a[k][i] * b[k];
+        b[i] /= a[i][i];
+    }
+    return true;
+}
+
+void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, const float acc[2], float t_sample,
+                          bool sensor_at_tip, float dt)
+{
+    if (t_sample < -0.25f * dt)
+        return;   /* taken while the gripper still held: not free flight */
+    float s1, c1, s12, c12;
+    rc_sincosf(raw->th1, &s1, &c1);
+    rc_sincosf(raw->th1 + raw->th2, &s12, &c12);
+    const float kx = sensor_at_tip ? f->l1 * s1 + f->l2 * s12 : 0.0f;
+    const float ky = sensor_at_tip ? -(f->l1 * c1 + f->l2 * c12) : 0.0f;
+    if (!f->acc_ref) {
+        /* the reference: the prior of a = -r(0) from the model's u, of b = -r'(0) from the sample's rates */
+        const float w12 = raw->dth1 + raw->dth2;
+        const float kvx = sensor_at_tip ? f->l1 * c1 * raw->dth1 + f->l2 * c12 * w12 : 0.0f;
+        const float kvy = sensor_at_tip ? f->l1 * s1 * raw->dth1 + f->l2 * s12 * w12 : 0.0f;
+        f->acc_p[0] = f->u1;
+        f->acc_p[1] = f->u2;
+        f->acc_p[2] = -(kx - f->u1 * s1 - f->u2 * s12);
+        f->acc_p[3] = -(ky + f->u1 * c1 + f->u2 * c12);
+        f->acc_p[4] = -(kvx - f->u1 * c1 * raw->dth1 - f->u2 * c12 * w12);
+        f->acc_p[5] = -(kvy - f->u1 * s1 * raw->dth1 - f->u2 * s12 * w12);
+        for (int i = 0; i < 21; i++) f->accN[i] = 0.0f;
+        for (int i = 0; i < 6; i++) f->accr[i] = 0.0f;
+        f->accF[0] = f->accF[1] = f->accD[0] = f->accD[1] = 0.0f;
+        f->acc_t = 0.0f;
+        f->acc_phi = phi_a;
+        f->acc_n = 0u;
+        f->acc_ref = true;
+    } else {
+        /* the period's mean specific force into the world at its middle angle; its velocity, then its position */
+        const float mid = f->acc_phi + 0.5f * rc_wrap_pi(phi_a - f->acc_phi);
+        float sp, cp;
+        rc_sincosf(mid, &sp, &cp);
+        const float wx = acc[0] * sp + acc[1] * cp, wy = -acc[0] * cp + acc[1] * sp;
+        const float Fx = f->accF[0] + wx * dt, Fy = f->accF[1] + wy * dt;
+        f->accD[0] += 0.5f * (f->accF[0] + Fx) * dt;
+        f->accD[1] += 0.5f * (f->accF[1] + Fy) * dt;
+        f->accF[0] = Fx;
+        f->accF[1] = Fy;
+        f->acc_t += dt;
+        f->acc_phi = phi_a;
+    }
+    /* the two rows of this sample */
+    const float t = f->acc_t;
+    const float rx[6] = {-s1, -s12, 1.0f, 0.0f, t, 0.0f}, ry[6] = {c1, c12, 0.0f, 1.0f, 0.0f, t};
+    const float yx = f->accD[0] - kx, yy = f->accD[1] - ky;
+    int k = 0;
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j <= i; j++)
+            f->accN[k++] += rx[i] * rx[j] + ry[i] * ry[j];
+        f->accr[i] += rx[i] * yx + ry[i] * yy;
+    }
+    f->acc_n++;
+    if (f->acc_n < ACC_MIN_TICKS || f->acc_n % ACC_SOLVE_EVERY != ACC_SOLVE_PHASE)
+        return;
+    float a[6][6], b[6];
+    k = 0;
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j <= i; j++)
+            a[i][j] = f->accN[k++];
+        const float sd = i < 2 ? ACC_U_SD * f->acc_p[i] : ACC_AB_SD;
+        const float w = (ACC_ROW_SD * ACC_ROW_SD) / (sd * sd);
+        a[i][i] += w;
+        b[i] = f->accr[i] + w * f->acc_p[i];
+    }
+    if (!spd_solve6(a, b))
+        return;
+    if (!(fabsf(b[0] / f->acc_p[0] - 1.0f) < ACC_RANGE && fabsf(b[1] / f->acc_p[1] - 1.0f) < ACC_RANGE))
+        return;
+    f->u1 = b[0];
+    f->u2 = b[1];
+    f->com_scale = b[0] / f->acc_p[0];
+    f->acc_fitted = true;
+    apply_com(f);
+}
+
 void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,
                           float t)
 {
@@ -368,11 +518,16 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
         rc_joint_t r = f->rel;
         r.dth1 += k * a1 * v1;
         r.dth2 += k * a2 * v2;
-        const rc_vec2_t v = rc_model_com_vel(m, &r);
-        f->vx0m = v.x;
-        f->vy0m = v.y;
-        f->vx0 = f->com_scale * v.x;
-        f->vy0 = f->com_scale * v.y;
+        f->relf = r;
+        if (f->acc_fitted) {
+            apply_com(f);   /* the accelerometer's u1, u2 */
+        } else {
+            const rc_vec2_t v = rc_model_com_vel(m, &r);
+            f->vx0m = v.x;
+            f->vy0m = v.y;
+            f->vx0 = f->com_scale * v.x;
+            f->vy0 = f->com_scale * v.y;
+        }
     }
     /* the reference's parameters follow the solution through a first-order lag: no steps in the reference */
     f->Tr += REF_LAG * (f->T - f->Tr);

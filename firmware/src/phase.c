@@ -477,6 +477,54 @@ static unsigned raise_fault(rc_behaviour_t *b, int fault, const rc_plan_t *plan)
     return used ? RC_EV_LEAP_DONE : 0u;
 }
 
+/* One sample of the accelerometer's calibration: hanging from gripper a on a bar, the IMU angle calibrated. */
+static void acc_cal_sample(rc_behaviour_t *b, const rc_inputs_t *in)
+{
+    if (!in->acc_ok || !isfinite(in->acc_a[0]) || !isfinite(in->acc_a[1]))
+        return;
+    const float g = b->model[RC_GRIP_A].g;
+    float sp, cp;
+    rc_sincosf(in->phi_a - b->imu_bias, &sp, &cp);
+    const float x[2] = {-g * cp, g * sp};
+    if (b->acc_n == 0)
+        for (int i = 0; i < 2; i++) {
+            b->acc_x0[i] = x[i];
+            b->acc_y0[i] = in->acc_a[i];
+        }
+    for (int i = 0; i < 2; i++) {
+        const float X = x[i] - b->acc_x0[i], Y = in->acc_a[i] - b->acc_y0[i];
+        b->acc_S[i][0] += X;
+        b->acc_S[i][1] += X * X;
+        b->acc_S[i][2] += Y;
+        b->acc_S[i][3] += X * Y;
+    }
+    b->acc_n++;
+}
+
+#define ACC_CAL_N 1000L       /* samples (1 s) before the accelerometer is trusted */
+#define ACC_CAL_VAR 1.0f      /* (m/s^2)^2: gravity's reading must vary this much on an axis to fit its gain */
+#define ACC_GAIN_MAX 0.2f     /* a gain this far from 1 is a broken sensor: not used */
+
+/* Each axis' gain and offset from the sums (least squares of measured on gravity's reading); an axis that did not
+ * swing enough keeps gain 1. */
+static void acc_cal_solve(rc_behaviour_t *b)
+{
+    b->acc_cal = false;
+    if (b->acc_n < ACC_CAL_N)
+        return;
+    const float n = (float)b->acc_n;
+    for (int i = 0; i < 2; i++) {
+        const float mx = b->acc_S[i][0] / n, my = b->acc_S[i][2] / n;
+        const float vxx = b->acc_S[i][1] / n - mx * mx, vxy = b->acc_S[i][3] / n - mx * my;
+        const float k = vxx > ACC_CAL_VAR ? vxy / vxx : 1.0f;
+        if (!(fabsf(k - 1.0f) < ACC_GAIN_MAX))
+            return;
+        b->acc_gain[i] = k;
+        b->acc_off[i] = (b->acc_y0[i] + my) - k * (b->acc_x0[i] + mx);
+    }
+    b->acc_cal = true;
+}
+
 static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
 {
     b->leap = *plan;
@@ -506,6 +554,7 @@ static void release(rc_behaviour_t *b)
     b->release_err[2] = b->js.dth1 - p->dtheta10;
     b->release_err[3] = b->js.dth2 - p->dtheta20;
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
+    acc_cal_solve(b);
     {   /* the model frame's rates: holding a, theta1' is link a's (the IMU); holding b, link a's plus the
          * shoulder's */
         const float va = rc_est_chan_rate_var(&b->est, 0), vq = rc_est_chan_rate_var(&b->est, 1);
@@ -664,6 +713,12 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         {
             const rc_joint_t raw = raw_joint(b, in);
             rc_flight_fit_sample(&b->flight, m, &raw, b->period);
+            if (b->acc_cal && in->acc_ok) {
+                const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],
+                                      (in->acc_a[1] - b->acc_off[1]) / b->acc_gain[1]};
+                rc_flight_acc_sample(&b->flight, &raw, in->phi_a - b->imu_bias, acc, tf - b->age,
+                                     b->holding == RC_GRIP_B, b->period);
+            }
         }
         rc_flight_solve_tick(&b->flight, m, &b->fl_tab, &b->js, tf);
         tau = rc_flight_torque(&b->flight, m, &b->fl_tab, &b->js, tf, &b->gains);
@@ -750,6 +805,8 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
          * predicted rates put the sample age between them), the work from the sampled shoulder's increments */
         rc_ident_tick(&b->ident, &b->js, raw_joint(b, in).th2, tp, b->period);
     }
+    if (sane && !b->air && b->holding == RC_GRIP_A && b->bias_done && in->grip_on_bar[RC_GRIP_A])
+        acc_cal_sample(b, in);
     b->tau = tau;
     {   /* the motor's torque over the coming tick (first order behind the command, the identified lag less the
          * samples' age, which the identification's lag term also holds); none identified: the command */

@@ -192,6 +192,20 @@ typedef struct {
     float com_scale;
     float x0m, y0m, vx0m, vy0m; /* the release CoM state of the unscaled model (x0.. = com_scale x0m..) */
     float tip_a, tip_b;       /* CoM-to-tip lever arms along link 1 and 2 with that scale */
+    float u1, u2;             /* the CoM's offset from gripper 1 along link 1 and link 2 (the model's P/M, Q/M, then
+                               * the fits'): x0.. and tip_a, tip_b follow from them */
+    float l1, l2;
+    rc_joint_t relf;          /* the release state with its rates fused with H */
+    /* the accelerometer's fit (flight.c, rc_flight_acc_sample): the IMU at gripper a sees the rotation of gripper a
+     * about the CoM; its double integral against the angles gives u1, u2 (what no hanging motion shows) */
+    bool acc_ref, acc_fitted, acc_sensor_tip; /* reference taken; fitted; the sensor is link 2's end (holding b) */
+    float acc_phi, acc_t;     /* the previous sample's link-a angle; s since the reference */
+    float accF[2], accD[2];   /* velocity and position of (sensor - CoM) relative to the reference's, less its
+                               * velocity times time: the integrals of the specific force */
+    float accN[21], accr[6];  /* normal equations of (u1, u2, -r(0), -r'(0)), lower triangle */
+    float acc_p[6];           /* the prior: the model's (u1, u2) and what it says of -r(0), -r'(0) */
+    unsigned acc_n;
+    float acc_var;            /* m^2: a row's error variance (the prior's weight) */
 } rc_flight_t;
 
 /* Start a flight from the measured release state s (model frame, gripper 1 on bar A at the origin).
@@ -214,6 +228,12 @@ void rc_flight_set_model_var(rc_flight_t *f, float rel_var);
 /* One raw sample (model frame, not the estimate: its prediction would colour the fit with the model) for the
  * flight's fit of its inertia ratios and, from them and m's hanging parameters, of the CoM's scale. */
 void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t *raw, float dt);
+/* One accelerometer sample in flight (hal.h's acc_a, less its calibrated offset) with the raw joint sample taken
+ * with it (model frame) and link a's angle; t_sample: when it was taken, s after the release (samples from before
+ * it are skipped); sensor_at_tip: the IMU is at link 2's end (gripper b holds the model's link 1). Refines u1, u2
+ * and with them the CoM's parabola and lever arms. */
+void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, const float acc[2], float t_sample,
+                          bool sensor_at_tip, float dt);
 /* One tick of the in-flight re-solve (about one residual evaluation per tick). */
 void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,
                           float t);

@@ -27,6 +27,13 @@ typedef struct {
     float jaw_t_cmd;          /* when the running jaw test closed the open gripper (< 0: none running) */
     float imu_cal;            /* s of hanging still that calibrate the IMU offset (0: no calibration) */
     float imu_bias, bias_sum, t_still;
+    /* the accelerometer's calibration (hal.h acc_a): hanging from gripper a it sits at the pivot and reads gravity
+     * alone, (-g cos phi_a, g sin phi_a), so each axis' gain and offset come from a regression over the swing */
+    float acc_x0[2], acc_y0[2];   /* each axis' first sample (gravity's reading, the measured): the sums' origin */
+    float acc_S[2][4];            /* sums of x, x^2, y, x y about that origin */
+    long acc_n;
+    float acc_gain[2], acc_off[2];/* measured = gain x true + off, set at each release */
+    bool acc_cal;                 /* calibrated: the flight uses the accelerometer */
     /* the hanging robot identified from the swing (ident.h): rows while on a bar, a solve each second of
      * pumping; a trusted estimate replaces the models (both frames) and brings the shoulder friction's
      * compensation */

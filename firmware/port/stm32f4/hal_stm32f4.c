@@ -19,6 +19,7 @@ typedef struct {
     uint16_t enc_last;
     int32_t enc_count;         /* unwrapped counts */
     float phi, dphi;           /* link a, from the IMU */
+    float acc[2];              /* the IMU's accelerometer, link a's frame */
     bool imu_ok;
     uint32_t pwm_arr;
     rc_can_frame_t txq[TX_QUEUE];
@@ -100,6 +101,8 @@ static bool imu_update(void)
     const float fy = (float)be16(raw + 2) * BOARD_ACCEL_G_PER_LSB * G_F;
     const float wz = (float)be16(raw + 12) * BOARD_GYRO_RAD_S_PER_LSB;
     hs.dphi = wz;
+    hs.acc[0] = fx;
+    hs.acc[1] = fy;
     hs.phi += wz * hs.period;
     const float fnorm = sqrtf(fx * fx + fy * fy);
     if (fabsf(fnorm - G_F) < 0.05f * G_F && fabsf(wz) < 0.5f) {
@@ -276,6 +279,9 @@ void rc_hal_read(rc_inputs_t *in)
     in->dphi_a = hs.dphi;
     in->q = hs.q;
     in->dq = hs.dq;
+    in->acc_a[0] = hs.acc[0];
+    in->acc_a[1] = hs.acc[1];
+    in->acc_ok = imu;
     in->grip_closed[RC_GRIP_A] = gpio_get(GPIOC_BASE, 2);
     in->grip_closed[RC_GRIP_B] = gpio_get(GPIOC_BASE, 3);
     in->grip_on_bar[RC_GRIP_A] = gpio_get(GPIOC_BASE, 4);

@@ -5,6 +5,8 @@ torque noise, torque response, time delay) plus this robot's own (joint friction
 class has a magnitude: 1 is the `realistic` profile's range for that class (docs/robustness.md), 2 twice it.
 Profile names: `nominal` (the belief itself), `realistic` (every class of the realistic profile at once), a class
 name (that class alone), `classes` (run i draws class i mod 8 alone), each optionally `NAME@MAGNITUDE`.
+`realistic-CLASS[-CLASS...]` is the realistic profile with those classes put back to the belief: every other class
+draws exactly what it draws in `realistic`, so the two campaigns differ only by what was left out (an ablation).
 """
 import math
 
@@ -24,7 +26,11 @@ class ProfileError(ValueError):
 def parse_profile(name):
     """'realistic', 'delay@2', ... -> (profile, magnitude); ProfileError naming the choices."""
     base, _, mag = str(name).partition("@")
-    if base not in PROFILES:
+    if base.startswith("realistic-"):
+        for c in base.split("-")[1:]:
+            if c not in REALISTIC:
+                raise ProfileError(f"profile {name!r}: {c!r} is not a class of realistic: one of {', '.join(REALISTIC)}")
+    elif base not in PROFILES:
         raise ProfileError(f"unknown profile {base!r}: one of {', '.join(PROFILES)} (optionally NAME@MAGNITUDE)")
     try:
         s = float(mag) if mag else 1.0
@@ -67,6 +73,13 @@ def draw_class(cls, s, rng, belief, out):
         out["imu_noise_rad"] = 0.002 * s
         out["imu_rate_noise_rad_s"] = 0.05 * s
         out["imu_bias_rad"] = _u(rng, -0.005, 0.005) * s
+        # the IMU's accelerometer (an MPU-6000-class part at 1 kHz): 0.08 m/s^2 of noise, offsets up to 0.5 m/s^2
+        # (50 mg) and gains up to 3 % off per axis, as its datasheet allows before calibration
+        out["imu_acc_noise_m_s2"] = 0.08 * s
+        out["imu_acc_bias_x_m_s2"] = _u(rng, -0.5, 0.5) * s
+        out["imu_acc_bias_y_m_s2"] = _u(rng, -0.5, 0.5) * s
+        out["imu_acc_scale_x"] = _u(rng, -0.03, 0.03) * s
+        out["imu_acc_scale_y"] = _u(rng, -0.03, 0.03) * s
         return max(s, abs(out["imu_bias_rad"]) / 0.005)
     if cls == "torque_noise":
         out["torque_ripple"] = _u(rng, 0, 0.05) * s
@@ -100,12 +113,29 @@ def draw(profile, run_index, seed, belief):
     plant = {k: v for k, v in belief.items() if not k.startswith("_")}
     if base == "nominal":
         return plant, "nominal", {}
-    if base == "realistic":
-        classes, label = REALISTIC, "realistic"
+    if base == "realistic" or base.startswith("realistic-"):
+        classes, label = REALISTIC, base
     elif base == "classes":
         classes = (CLASSES[run_index % len(CLASSES)],)
         label = classes[0]
     else:
         classes, label = (base,), base
     sev = {c: draw_class(c, s, rng, belief, plant) for c in classes}
+    for c in base.split("-")[1:]:           # an ablation: the class drew (so the others match), then goes back
+        sev.pop(c)
+        for k in _CLASS_KEYS[c]:
+            if k in belief:
+                plant[k] = belief[k]
+            else:
+                plant.pop(k, None)
     return plant, label, sev
+
+
+# the plant keys each class sets (an ablation puts them back to the belief's)
+_CLASS_KEYS = {"model": ROBOT_KEYS,
+               "noise": ("encoder_counts_per_rev", "imu_noise_rad", "imu_rate_noise_rad_s", "imu_bias_rad",
+                         "imu_acc_noise_m_s2", "imu_acc_bias_x_m_s2", "imu_acc_bias_y_m_s2", "imu_acc_scale_x",
+                         "imu_acc_scale_y"),
+               "torque_noise": ("torque_ripple",), "torque_response": ("motor_lag_s",), "delay": ("latency_s",),
+               "friction": ("shoulder_viscous", "shoulder_coulomb", "bar_viscous"),
+               "gripper": ("grip_close_s",), "can": ("can_loss",)}
