@@ -108,6 +108,9 @@ void sil_leaps_update(sil_leaps_t *L, const sil_tick_t *k)
             lp->launch_vel_err[0] = fb[2] - k->m->vcom.x;
             lp->launch_vel_err[1] = fb[3] - k->m->vcom.y;
             lp->com_scale = fb[4];
+            for (int i = 0; i < 3; i++) lp->rot_err[i] = fb[5 + i];
+            lp->pred_miss = fb[8];
+            lp->pred_T = fb[9];
             lp->have_launch = true;
         }
         if (lp->to_bar >= 0) {

@@ -21,6 +21,8 @@ typedef struct {
      * bar) and its velocity, belief minus truth, and the CoM scale the flight fit used */
     bool have_launch;
     double launch_com_err[2], launch_vel_err[2], com_scale;
+    double rot_err[3];
+    double pred_miss, pred_T;   /* the flight's predicted miss (m) and catch time (s after release) */   /* the flight's rotation: b' = c5/c2, g' = c4/c2, h = H/(c1 c2), belief / plant - 1 */
     int phase_end, fault_end;
     double settle_s, e_catch, e_settle_max;   /* peak energy in the first / the last second after the catch */
     bool held, stable, have_e_catch;
@@ -47,7 +49,8 @@ typedef struct {
     double catch_dist, catch_speed;
     double energy_rest;         /* energy above hanging at rest on the bar held */
     const float *flight_belief; /* in flight: the firmware's CoM (x, y) and velocity relative to the take-off bar
-                                 * at this tick, and its CoM scale (5); NULL otherwise */
+                                 * at this tick, its CoM scale, and its rotation's b', g', H against the plant's, relative,
+                                 * its predicted miss and catch time (10); NULL otherwise */
 } sil_tick_t;
 
 void sil_leaps_init(sil_leaps_t *L, double settle);

@@ -224,6 +224,9 @@ static json_t *leap_json(const sil_leap_t *lp)
         json_object_set_new(la, "com_err_mm", json_pack("[f, f]", lp->launch_com_err[0] * 1e3, lp->launch_com_err[1] * 1e3));
         json_object_set_new(la, "vel_err_mm_s", json_pack("[f, f]", lp->launch_vel_err[0] * 1e3, lp->launch_vel_err[1] * 1e3));
         json_object_set_new(la, "com_scale", json_real(lp->com_scale));
+        json_object_set_new(la, "rotation_rel_err", json_pack("[f, f, f]", lp->rot_err[0], lp->rot_err[1], lp->rot_err[2]));
+        json_object_set_new(la, "predicted_miss_mm", json_real(lp->pred_miss * 1e3));
+        json_object_set_new(la, "predicted_catch_s", json_real(lp->pred_T));
         json_object_set_new(o, "launch", la);
     } else json_object_set_new(o, "launch", json_null());
     json_object_set_new(o, "settle_s", lp->caught ? json_real(lp->settle_s) : json_null());
@@ -246,9 +249,20 @@ typedef struct {
 
 /* The firmware's flight belief at this tick (its ballistic CoM from the release state it flies, at the firmware's
  * plant's time since release) in the SIL's frame: x along the course, y up, relative to the take-off bar. */
-static void flight_belief(const rc_behaviour_t *b, double t_plant, float fb[5])
+static void flight_belief(const rc_behaviour_t *b, const sil_plant_t *p, double H_plant, double t_plant, float fb[10])
 {
     const rc_flight_t *f = &b->flight;
+    /* the rotation's coefficients (model.c's c2, c4, c5) of the plant, in the frame of the gripper that let go */
+    const sil_robot_t *r = &p->rob;
+    const int h = b->holding, o = 1 - h;
+    const double m1 = r->m[h], m2 = r->m[o], a = r->l[h] - r->lc[h], lc2 = r->l[o] - r->lc[o], M = m1 + m2;
+    const double c2 = M * (r->I[h] + r->I[o]) + m1 * m2 * (a * a + lc2 * lc2);
+    const double c4 = M * r->I[o] + m1 * m2 * lc2 * lc2, c5 = m1 * m2 * a * lc2;
+    fb[5] = (float)((f->k.c5 / f->k.c2) / (c5 / c2) - 1.0);
+    fb[6] = (float)((f->k.c4 / f->k.c2) / (c4 / c2) - 1.0);
+    fb[7] = (float)((f->H / (f->k.c1 * f->k.c2)) / (H_plant / (c2 / M)) - 1.0);   /* h = H / (c1 c2), c1 = 1/M */
+    fb[8] = f->pred_miss;
+    fb[9] = f->T;
     const float tf = (float)(t_plant - b->t_release);   /* the plant's state is a tick ahead of the firmware's */
     fb[0] = f->x0 + f->vx0 * tf;
     fb[1] = f->y0 + f->vy0 * tf - 0.5f * f->g * tf * tf;
@@ -538,9 +552,9 @@ int main(int argc, char **argv)
         int holding = plant.hold_bar[0] >= 0 ? 0 : plant.hold_bar[1] >= 0 ? 1 : -1;
         if (holding >= 0) { model_grip = holding; last_bar = plant.hold_bar[holding]; }
         double e_rest = m.energy - rest_energy(&plant, model_grip, last_bar);
-        float fb[5];
+        float fb[10];
         const bool in_flight = rc_fw_phase(&fw) == RC_PHASE_FLIGHT;
-        if (in_flight) flight_belief(&fw.beh, m.t, fb);
+        if (in_flight) flight_belief(&fw.beh, &plant, m.H, m.t, fb);
         sil_tick_t tk = { .t = m.t, .plant = &plant, .m = &m, .phase = rc_fw_phase(&fw), .fault = rc_fw_fault(&fw),
                           .release_err = fw.tel.release_err, .correction = fw.tel.correction,
                           .flight_belief = in_flight ? fb : NULL, .released = released, .caught = ev.caught, .catch_grip = ev.grip, .catch_bar = ev.bar,

@@ -641,13 +641,16 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
     }
     f->lam = f->lam * 3.0f < 1e6f ? f->lam * 3.0f : 1e6f;
     if (++f->tries >= 6u) {
-        f->stage = 0; /* no progress on this Jacobian: start again from the present state */
+        /* no progress on this Jacobian: start again from the present state, undamped (a damping left at its
+         * ceiling froze the correction for the rest of the flight while the predicted miss grew to 59 mm) */
+        f->stage = 0;
         if (f->lam >= 1e5f && f->pred_miss > SCAN_TRIGGER && f->scans < SCANS_MAX && f->T - t > 0.15f) {
             f->scans++; /* stalled short of the bar: look around once more, coarsely */
             f->scan_base[0] = f->df;
             f->scan_base[1] = f->bp;
             f->stage = -RC_FLIGHT_SCAN;
         }
+        f->lam = 1e-3f;
     }
 }
 
