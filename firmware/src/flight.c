@@ -376,6 +376,14 @@ static void apply_com(rc_flight_t *f)
     f->y0 = -(f->u1 * c1 + f->u2 * c12);
     f->vx0 = f->u1 * c1 * r->dth1 + f->u2 * c12 * w12;
     f->vy0 = f->u1 * s1 * r->dth1 + f->u2 * s12 * w12;
+    if (f->acc_fitted && !f->acc_sensor_tip) {
+        /* the sensor was on the bar at the reference: the fit's a, b are the CoM and its velocity at the release,
+         * measured (the rates' put 0.05 rad/s of gyro noise into them) */
+        f->x0 = f->acc_c[0];
+        f->y0 = f->acc_c[1];
+        f->vx0 = f->acc_c[2];
+        f->vy0 = f->acc_c[3];
+    }
     f->tip_a = f->l1 - f->u1;
     f->tip_b = f->l2 - f->u2;
 }
@@ -414,32 +422,34 @@ static bool spd_solve6(float a[6][6], float b[6])
 void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, const float acc[2], float t_sample,
                           bool sensor_at_tip, float dt)
 {
-    if (t_sample < -0.25f * dt)
-        return;   /* taken while the gripper still held: not free flight */
     float s1, c1, s12, c12;
     rc_sincosf(raw->th1, &s1, &c1);
     rc_sincosf(raw->th1 + raw->th2, &s12, &c12);
     const float kx = sensor_at_tip ? f->l1 * s1 + f->l2 * s12 : 0.0f;
     const float ky = sensor_at_tip ? -(f->l1 * c1 + f->l2 * c12) : 0.0f;
-    if (!f->acc_ref) {
-        /* the reference: the prior of a = -r(0) from the model's u, of b = -r'(0) from the sample's rates */
+    if (!f->acc_ref || t_sample <= 0.0f) {
+        /* the reference: the last sample taken while the gripper still held (the release tick's own, or a later
+         * one as old as the samples are). The prior of a and b: the model's CoM and its velocity then */
         const float w12 = raw->dth1 + raw->dth2;
         const float kvx = sensor_at_tip ? f->l1 * c1 * raw->dth1 + f->l2 * c12 * w12 : 0.0f;
         const float kvy = sensor_at_tip ? f->l1 * s1 * raw->dth1 + f->l2 * s12 * w12 : 0.0f;
         f->acc_p[0] = f->u1;
         f->acc_p[1] = f->u2;
-        f->acc_p[2] = -(kx - f->u1 * s1 - f->u2 * s12);
-        f->acc_p[3] = -(ky + f->u1 * c1 + f->u2 * c12);
-        f->acc_p[4] = -(kvx - f->u1 * c1 * raw->dth1 - f->u2 * c12 * w12);
-        f->acc_p[5] = -(kvy - f->u1 * s1 * raw->dth1 - f->u2 * s12 * w12);
+        f->acc_p[2] = f->u1 * s1 + f->u2 * s12 - kx;
+        f->acc_p[3] = -(f->u1 * c1 + f->u2 * c12) - ky;
+        f->acc_p[4] = f->u1 * c1 * raw->dth1 + f->u2 * c12 * w12 - kvx;
+        f->acc_p[5] = f->u1 * s1 * raw->dth1 + f->u2 * s12 * w12 - kvy;
         for (int i = 0; i < 21; i++) f->accN[i] = 0.0f;
         for (int i = 0; i < 6; i++) f->accr[i] = 0.0f;
         f->accF[0] = f->accF[1] = f->accD[0] = f->accD[1] = 0.0f;
         f->acc_t = 0.0f;
+        f->acc_t0 = t_sample;
         f->acc_phi = phi_a;
         f->acc_n = 0u;
         f->acc_ref = true;
-    } else {
+        return;
+    }
+    {
         /* the period's mean specific force into the world at its middle angle; its velocity, then its position */
         const float mid = f->acc_phi + 0.5f * rc_wrap_pi(phi_a - f->acc_phi);
         float sp, cp;
@@ -453,10 +463,10 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
         f->acc_t += dt;
         f->acc_phi = phi_a;
     }
-    /* the two rows of this sample */
-    const float t = f->acc_t;
+    /* the two rows of this sample, t after the release (tr after the reference) */
+    const float tr = f->acc_t, t = tr + f->acc_t0;
     const float rx[6] = {-s1, -s12, 1.0f, 0.0f, t, 0.0f}, ry[6] = {c1, c12, 0.0f, 1.0f, 0.0f, t};
-    const float yx = f->accD[0] - kx, yy = f->accD[1] - ky;
+    const float yx = f->accD[0] - kx, yy = f->accD[1] - 0.5f * f->g * (tr * tr - t * t) - ky;
     int k = 0;
     for (int i = 0; i < 6; i++) {
         for (int j = 0; j <= i; j++)
@@ -484,6 +494,9 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
     f->u2 = b[1];
     f->com_scale = b[0] / f->acc_p[0];
     f->acc_fitted = true;
+    f->acc_sensor_tip = sensor_at_tip;
+    for (int i = 0; i < 4; i++)
+        f->acc_c[i] = b[2 + i];
     apply_com(f);
 }
 

@@ -525,6 +525,18 @@ static void acc_cal_solve(rc_behaviour_t *b)
     b->acc_cal = true;
 }
 
+/* The accelerometer's sample to the flight (calibrated), tf after the release. */
+static void flight_acc(rc_behaviour_t *b, const rc_inputs_t *in, float tf)
+{
+    if (!b->acc_cal || !in->acc_ok)
+        return;
+    const rc_joint_t raw = raw_joint(b, in);
+    const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],
+                          (in->acc_a[1] - b->acc_off[1]) / b->acc_gain[1]};
+    rc_flight_acc_sample(&b->flight, &raw, in->phi_a - b->imu_bias, acc, tf - b->age, b->holding == RC_GRIP_B,
+                         b->period);
+}
+
 static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
 {
     b->leap = *plan;
@@ -544,7 +556,7 @@ static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
     enter(b, RC_PHASE_PUMP);
 }
 
-static void release(rc_behaviour_t *b)
+static void release(rc_behaviour_t *b, const rc_inputs_t *in)
 {
     const rc_plan_t *p = &b->leap;
     /* the release state is the estimate's (the CoM parabola is fixed by it); from here on the flight's dynamics */
@@ -555,6 +567,7 @@ static void release(rc_behaviour_t *b)
     b->release_err[3] = b->js.dth2 - p->dtheta20;
     rc_flight_start(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, p->d, p->h, p->tf);
     acc_cal_solve(b);
+    flight_acc(b, in, 0.0f);   /* the accelerometer's reference: this sample, taken on the bar */
     {   /* the model frame's rates: holding a, theta1' is link a's (the IMU); holding b, link a's plus the
          * shoulder's */
         const float va = rc_est_chan_rate_var(&b->est, 0), vq = rc_est_chan_rate_var(&b->est, 1);
@@ -683,7 +696,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             break;
         }
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
-            release(b); /* a valid armed plan, checked just above */
+            release(b, in); /* a valid armed plan, checked just above */
             grip_hold = false;
             tau = rc_flight_torque(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, 0.0f, &b->gains);
             break;
@@ -713,12 +726,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         {
             const rc_joint_t raw = raw_joint(b, in);
             rc_flight_fit_sample(&b->flight, m, &raw, b->period);
-            if (b->acc_cal && in->acc_ok) {
-                const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],
-                                      (in->acc_a[1] - b->acc_off[1]) / b->acc_gain[1]};
-                rc_flight_acc_sample(&b->flight, &raw, in->phi_a - b->imu_bias, acc, tf - b->age,
-                                     b->holding == RC_GRIP_B, b->period);
-            }
+            flight_acc(b, in, tf);
         }
         rc_flight_solve_tick(&b->flight, m, &b->fl_tab, &b->js, tf);
         tau = rc_flight_torque(&b->flight, m, &b->fl_tab, &b->js, tf, &b->gains);

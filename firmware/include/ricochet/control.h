@@ -200,6 +200,9 @@ typedef struct {
      * about the CoM; its double integral against the angles gives u1, u2 (what no hanging motion shows) */
     bool acc_ref, acc_fitted, acc_sensor_tip; /* reference taken; fitted; the sensor is link 2's end (holding b) */
     float acc_phi, acc_t;     /* the previous sample's link-a angle; s since the reference */
+    float acc_t0;             /* s: the reference sample's time after the release (<= 0: on the bar) */
+    float acc_c[4];           /* the fit's a, b: with the sensor at gripper 1, the CoM relative to the bar and its
+                               * velocity at the release */
     float accF[2], accD[2];   /* velocity and position of (sensor - CoM) relative to the reference's, less its
                                * velocity times time: the integrals of the specific force */
     float accN[21], accr[6];  /* normal equations of (u1, u2, -r(0), -r'(0)), lower triangle */
