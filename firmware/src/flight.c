@@ -634,6 +634,8 @@ void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t 
     }
     for (int k = 0; k < 3; k++)
         x[k] *= scale;
+    if (dT != 0.0f)
+        x[0] = dT;   /* onto the grid whatever the rest's limit (half a tick at most) */
     float Tn = p0[0] + x[0], dfn = p0[1] + x[1], bpn = p0[2] + x[2];
     if (Tn < t + T_FREEZE) Tn = t + T_FREEZE;
     if (dfn > DF_MAX) dfn = DF_MAX;
