@@ -292,6 +292,8 @@ static json_t *estimates_json(const rc_behaviour_t *b, int id_grip)
     json_t *o = json_object();
     json_object_set_new(o, "jaw_time_a_s", json_real(b->jaw_time[0]));
     json_object_set_new(o, "jaw_time_b_s", json_real(b->jaw_time[1]));
+    json_object_set_new(o, "mass_kg", b->mass > 0.0f ? json_real(b->mass) : json_null());   /* from the flight */
+    json_object_set_new(o, "accelerometer_calibrated", json_boolean(b->acc_cal));
     json_object_set_new(o, "imu_bias_rad", json_real(b->imu_bias));
     json_object_set_new(o, "imu_calibrated", json_boolean(b->bias_done));
     const rc_ident_est_t *e = &b->id_est;

@@ -586,8 +586,38 @@ static void release(rc_behaviour_t *b, const rc_inputs_t *in)
     enter(b, RC_PHASE_FLIGHT);
 }
 
+/* The flight's accelerometer measured the CoM's offsets u1 = P/M and u2 = Q/M: the total mass they imply is what
+ * no hanging motion shows (the weighed one is up to 0.5 % off), and the swapped model's base parameters follow from
+ * the hanging ones and it (docs/control.md): both frames are rebuilt with it. */
+#define MASS_RANGE 0.02f   /* a mass this far from the model's is not believed */
+static void mass_from_flight(rc_behaviour_t *b)
+{
+    const rc_flight_t *f = &b->flight;
+    const rc_model_t *h = &b->model[b->holding];
+    if (!f->acc_fitted)
+        return;
+    const float uu = f->u1 * f->u1 + f->u2 * f->u2;
+    const float M = (h->P * f->u1 + h->Q * f->u2) / uu;   /* least squares of P = M u1, Q = M u2 */
+    if (!(uu > 0.0f && fabsf(M / h->M - 1.0f) < MASS_RANGE))
+        return;
+    rc_ident_est_t e = {0};
+    e.x[0] = h->hang.A;
+    e.x[1] = h->hang.C;
+    e.x[2] = h->P;
+    e.x[3] = h->Q;
+    rc_model_t belief = *h, m, sw;
+    belief.m2 = h->m2 * M / h->M;
+    belief.M = M;
+    if (!rc_ident_robot(&e, &belief, &m, &sw))
+        return;
+    b->model[b->holding] = m;
+    b->model[1 - b->holding] = sw;
+    b->mass = M;
+}
+
 static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
 {
+    mass_from_flight(b);
     b->holding = 1 - b->holding;
     b->air = false;
     b->leaps_done++;

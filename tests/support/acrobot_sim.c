@@ -122,6 +122,26 @@ void sim_grip_pos(const acrobot_sim_t *s, int which, double *x, double *y)
     *y = g[1] - p->l1 * cos(s->th1) - p->l2 * cos(s->th1 + s->th2);
 }
 
+/* The velocity of gripper `which` in the world. */
+static void grip_vel(const acrobot_sim_t *s, int which, double v[2])
+{
+    const double st[4] = {s->th1, s->th2, s->dth1, s->dth2};
+    double g[2], vg[2];
+    grip1(s, st, g, vg);
+    v[0] = vg[0]; v[1] = vg[1];
+    if (which == s->frame)
+        return;
+    const sim_params_t *p = &s->par[s->frame];
+    const double w12 = s->dth1 + s->dth2;
+    v[0] += p->l1 * cos(s->th1) * s->dth1 + p->l2 * cos(s->th1 + s->th2) * w12;
+    v[1] += p->l1 * sin(s->th1) * s->dth1 + p->l2 * sin(s->th1 + s->th2) * w12;
+}
+
+static double link_a_angle(const acrobot_sim_t *s)
+{
+    return s->frame == 0 ? s->th1 : s->th1 + s->th2 - PI;   /* phi_a = theta1 - q - pi, q = -theta2 */
+}
+
 double sim_energy(const acrobot_sim_t *s)
 {
     const sim_params_t *p = &s->par[s->frame];
@@ -155,6 +175,12 @@ void sim_sensors(const acrobot_sim_t *s, rc_inputs_t *in)
     phi_a = atan2(sin(phi_a), cos(phi_a)); /* the IMU reports a wrapped angle */
     in->phi_a = (float)phi_a; in->dphi_a = (float)dphi_a;
     in->q = (float)q; in->dq = (float)dq;
+    if (s->have_acc) {
+        in->acc_a[0] = (float)s->acc_a[0]; in->acc_a[1] = (float)s->acc_a[1];
+    } else { /* at rest */
+        in->acc_a[0] = (float)(-s->par[0].g * cos(phi_a)); in->acc_a[1] = (float)(s->par[0].g * sin(phi_a));
+    }
+    in->acc_ok = true;
     for (int i = 0; i < 2; i++) {
         in->grip_closed[i] = s->grip_cmd[i];
         in->grip_on_bar[i] = !s->flying && s->frame == i;
@@ -243,6 +269,9 @@ void sim_step(acrobot_sim_t *s, const rc_outputs_t *out, double dt, int n)
     if (tau > s->tau_max) tau = s->tau_max;
     if (tau < -s->tau_max) tau = -s->tau_max;
     const int free_grip = 1 - s->frame;
+    double va0[2];
+    grip_vel(s, 0, va0);
+    const double pa0 = link_a_angle(s), t0 = s->t;
     if (!s->flying && !out->grip_close[s->frame])
         release(s);
     if (s->flying && out->grip_close[free_grip] && !s->grip_cmd[free_grip] && s->target_bar < s->nbars) {
@@ -275,4 +304,13 @@ void sim_step(acrobot_sim_t *s, const rc_outputs_t *out, double dt, int n)
         }
     }
     s->t += dt;
+    /* the accelerometer: gripper a's velocity change over the step, less gravity, in link a's frame at the step's
+     * middle angle (a catch inside the step shows as the impact it is) */
+    double va1[2];
+    grip_vel(s, 0, va1);
+    const double pa1 = link_a_angle(s), pm = pa0 + 0.5 * atan2(sin(pa1 - pa0), cos(pa1 - pa0));
+    const double fx = (va1[0] - va0[0]) / (s->t - t0), fy = (va1[1] - va0[1]) / (s->t - t0) + s->par[0].g;
+    s->acc_a[0] = fx * sin(pm) - fy * cos(pm);
+    s->acc_a[1] = fx * cos(pm) + fy * sin(pm);
+    s->have_acc = true;
 }

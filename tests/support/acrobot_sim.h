@@ -35,6 +35,9 @@ typedef struct {
     double miss_at_close;   /* tip-to-target distance when the free gripper was first commanded closed */
     int catches;
     double tau_applied;     /* model-frame torque of the last step */
+    double acc_a[2];        /* the IMU's accelerometer at gripper a (hal.h acc_a): the mean specific force over the
+                             * last sim_step, link a's frame */
+    bool have_acc;
 } acrobot_sim_t;
 
 /* Robot from the generated robot_params.h, hanging at rest from gripper a on bar 0 at the origin. */

@@ -269,11 +269,29 @@ static void test_correction_across_range(void **st)
 /* ---- the flight fits the robot it flies (flight.c: rc_flight_fit_sample) ---- */
 typedef struct {
     double min_miss, scale, b, g;
+    double u1, u2, x0, y0, vx0, vy0;   /* the flight's CoM offsets and release CoM state at the end */
 } fit_result_t;
+
+/* A seeded Gaussian (Box-Muller on a 64-bit LCG): the accelerometer's and the IMU angle's noise. */
+static uint64_t rng_state = 1;
+static double gauss(void)
+{
+    double u[2];
+    for (int i = 0; i < 2; i++) {
+        rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
+        u[i] = ((double)(rng_state >> 11) + 0.5) / 9007199254740992.0;
+    }
+    return sqrt(-2.0 * log(u[0])) * cos(6.283185307179586 * u[1]);
+}
+
+/* The accelerometer's sensor model for fly_fit: none, exact, or with an MPU-6000-class part's noise (0.08 m/s^2)
+ * and 2 mrad of IMU angle noise. */
+enum { ACC_NONE, ACC_EXACT, ACC_NOISY };
 
 /* Fly plan p from its nominal release on plant sp (link a holding), the firmware believing model m, with or
  * without the flight's own fit of its inertia ratios and CoM scale. */
-static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool fit, float model_var)
+static fit_result_t fly_fit_acc(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool fit,
+                                float model_var, int acc)
 {
     acrobot_sim_t s;
     sim_init(&s);
@@ -298,6 +316,16 @@ static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_m
         const float t = (float)(i * 1e-3);
         if (fit)
             rc_flight_fit_sample(&f, m, &j, 1e-3f);
+        if (acc != ACC_NONE) {
+            float a[2] = {in.acc_a[0], in.acc_a[1]};
+            rc_joint_t ja = j;
+            if (acc == ACC_NOISY) {
+                a[0] += (float)(0.08 * gauss());
+                a[1] += (float)(0.08 * gauss());
+                ja.th1 += (float)(0.002 * gauss());
+            }
+            rc_flight_acc_sample(&f, &ja, ja.th1, a, t, false, 1e-3f);
+        }
         rc_flight_solve_tick(&f, m, &p->tab, &j, t);
         if (getenv("FIT_DEBUG") && i % 50 == 0) {
             double tx, ty;
@@ -313,8 +341,14 @@ static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_m
         o.tau = tau;
         sim_step(&s, &o, 1e-3, 4);
     }
-    const fit_result_t r = {s.min_miss, (double)f.com_scale, (double)(f.k.c5 / f.k.c2), (double)(f.k.c4 / f.k.c2)};
+    const fit_result_t r = {s.min_miss, (double)f.com_scale, (double)(f.k.c5 / f.k.c2), (double)(f.k.c4 / f.k.c2),
+                            (double)f.u1, (double)f.u2, (double)f.x0, (double)f.y0, (double)f.vx0, (double)f.vy0};
     return r;
+}
+
+static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool fit, float model_var)
+{
+    return fly_fit_acc(p, sp, m, fit, model_var, ACC_NONE);
 }
 
 /* A robot that is not the model: link a heavier and shifted, link b lighter, the inertias 5-8 % off. The
@@ -362,6 +396,61 @@ static void test_flight_fits_the_robot_it_flies(void **st)
         missed_without += off.min_miss > 0.010;
     }
     assert_true(missed_without >= 1); /* the case is one the model alone does not catch */
+}
+
+/* The same robot with the IMU's accelerometer at gripper a: in free flight it reads the rotation of the gripper
+ * about the CoM, and the flight's fit of it (rc_flight_acc_sample) gives the CoM's offsets u1 = P/M, u2 = Q/M
+ * that the 0.5 % mass error puts off, and the CoM's position and velocity at the release. Measured: u within
+ * 0.09 % (exact samples) and 0.04 % (with 0.08 m/s^2 of accelerometer noise and 2 mrad of IMU angle noise); the
+ * release CoM within 0.4 mm and 0.4 mm/s exact, 2.1 mm and 10.4 mm/s noisy; catches within 7.5 mm where the
+ * hanging model known to 0.2 % misses by 21-24 mm. Asserted with margin: 0.15 %, 1 / 3 mm, 1 / 15 mm/s, 10 mm. */
+static void test_accelerometer_finds_the_com(void **st)
+{
+    (void)st;
+    acrobot_sim_t s0;
+    sim_init(&s0);
+    sim_params_t sp = s0.par[0];
+    sp.m1 = 1.03; sp.m2 = 0.98; sp.lc1 = 0.515; sp.lc2 = 0.49; sp.I1 = 0.09; sp.I2 = 0.078;
+    const double M = sp.m1 + sp.m2, P = sp.m1 * sp.lc1 + sp.m2 * sp.l1, Q = sp.m2 * sp.lc2;
+    const double C = sp.I2 + sp.m2 * sp.lc2 * sp.lc2, A = sp.I1 + sp.m1 * sp.lc1 * sp.lc1 + sp.m2 * sp.l1 * sp.l1 + C;
+    const double eps = 0.005, m1 = sp.m1 * (1 + eps), m2 = sp.m2 * (1 + eps);
+    const double lc2 = Q / m2, I2 = C - Q * lc2, lc1 = (P - m2 * sp.l1) / m1, I1 = A - C - m1 * lc1 * lc1 - m2 * sp.l1 * sp.l1;
+    rc_model_t m;
+    rc_model_make(&m, (float)m1, (float)m2, (float)sp.l1, (float)sp.l2, (float)lc1, (float)lc2, (float)I1, (float)I2,
+                  (float)sp.g);
+    const size_t cases[] = {3, 4, 5};
+    int missed_without = 0;
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        fplan_t p;
+        make_plan(&p, CASES[cases[c]].R, CASES[cases[c]].d, 0.0, CASES[cases[c]].tf, CASES[cases[c]].th2f_min);
+        const rel_t R = p.R;
+        /* the plant's CoM at the release, relative to the bar, and its velocity */
+        const double x0 = (P * sin(R.th1) + Q * sin(R.th1 + R.th2)) / M, y0 = -(P * cos(R.th1) + Q * cos(R.th1 + R.th2)) / M;
+        const double vx0 = (P * cos(R.th1) * R.dth1 + Q * cos(R.th1 + R.th2) * (R.dth1 + R.dth2)) / M;
+        const double vy0 = (P * sin(R.th1) * R.dth1 + Q * sin(R.th1 + R.th2) * (R.dth1 + R.dth2)) / M;
+        /* the hanging model known to 0.2 %, as an identification leaves it: the rotation's ratios alone then
+         * leave the mass mostly as weighed (test_flight_fits_the_robot_it_flies) */
+        const float mv = 0.002f * 0.002f;
+        const fit_result_t off = fly_fit_acc(&p, &sp, &m, true, mv, ACC_NONE);
+        const fit_result_t on = fly_fit_acc(&p, &sp, &m, true, mv, ACC_EXACT);
+        rng_state = 1 + c;
+        const fit_result_t noisy = fly_fit_acc(&p, &sp, &m, true, mv, ACC_NOISY);
+        const fit_result_t *r[2] = {&on, &noisy};
+        const double u_tol[2] = {1.5e-3, 1.5e-3}, x_tol[2] = {1e-3, 3e-3}, v_tol[2] = {1e-3, 1.5e-2};
+        for (int k = 0; k < 2; k++) {
+            printf("d=%.2f %s: u1 %.5f u2 %.5f (plant %.5f %.5f, model %.5f %.5f); release CoM off by (%.2f, %.2f) mm, "
+                   "(%.2f, %.2f) mm/s; miss %.1f mm (%.1f mm without the accelerometer)\n", p.d,
+                   k ? "noisy" : "exact", r[k]->u1, r[k]->u2, P / M, Q / M, (double)(m.P / m.M), (double)(m.Q / m.M),
+                   1e3 * (r[k]->x0 - x0), 1e3 * (r[k]->y0 - y0), 1e3 * (r[k]->vx0 - vx0), 1e3 * (r[k]->vy0 - vy0),
+                   1e3 * r[k]->min_miss, 1e3 * off.min_miss);
+            assert_true(fabs(r[k]->u1 / (P / M) - 1) < u_tol[k] && fabs(r[k]->u2 / (Q / M) - 1) < u_tol[k]);
+            assert_true(fabs(r[k]->x0 - x0) < x_tol[k] && fabs(r[k]->y0 - y0) < x_tol[k]);
+            assert_true(fabs(r[k]->vx0 - vx0) < v_tol[k] && fabs(r[k]->vy0 - vy0) < v_tol[k]);
+            assert_true(r[k]->min_miss < 0.010);
+        }
+        missed_without += off.min_miss > 0.010;
+    }
+    assert_true(missed_without >= 1);
 }
 
 /* Jaws that close 15 ms after a command given on a 1 ms tick catch at 15 ms + a whole number of ticks: near the
@@ -414,6 +503,7 @@ int main(void)
         cmocka_unit_test(test_zero_correction_is_the_table),
         cmocka_unit_test(test_correction_across_range),
         cmocka_unit_test(test_flight_fits_the_robot_it_flies),
+        cmocka_unit_test(test_accelerometer_finds_the_com),
         cmocka_unit_test(test_catch_time_on_the_jaws_grid),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
