@@ -77,12 +77,25 @@ def test_profiles_draw_within_their_stated_ranges():
         assert 0 <= plant["latency_s"] <= 0.002 and plant["encoder_counts_per_rev"] == 16384
         assert plant["imu_noise_rad"] == 0.002 and plant["imu_rate_noise_rad_s"] == 0.05
         assert abs(plant["imu_bias_rad"]) <= 0.005 and 0 <= plant["can_loss"] <= 0.01
+        assert plant["imu_acc_noise_m_s2"] == 0.08
+        assert abs(plant["imu_acc_bias_x_m_s2"]) <= 0.5 and abs(plant["imu_acc_bias_y_m_s2"]) <= 0.5
+        assert abs(plant["imu_acc_scale_x"]) <= 0.03 and abs(plant["imu_acc_scale_y"]) <= 0.03
         assert abs(plant["grip_close_s"] - BELIEF["grip_close_s"]) <= 0.003 + 1e-12
         assert "torque_ripple" not in plant and max(sev.values()) <= 1.0 + 1e-9
     # the same (seed, run) gives the same plant; a magnitude scales the range
     assert perturb.draw("delay@2", 3, 5, BELIEF) == perturb.draw("delay@2", 3, 5, BELIEF)
     assert max(perturb.draw("delay@2", i, 5, BELIEF)[0]["latency_s"] for i in range(50)) > 0.002
     assert [perturb.draw("classes", i, 1, BELIEF)[1] for i in range(8)] == list(perturb.CLASSES)
+    # an ablation: the class left out goes back to the belief, every other class draws what it draws in realistic
+    for i in range(20):
+        full, _, sev = perturb.draw("realistic", i, 7, BELIEF)
+        abl, label, sev_abl = perturb.draw("realistic-noise-model", i, 7, BELIEF)
+        assert label == "realistic-noise-model" and set(sev_abl) == set(sev) - {"noise", "model"}
+        assert "imu_noise_rad" not in abl and "imu_acc_noise_m_s2" not in abl
+        assert all(abl[k] == BELIEF[k] for k in perturb.ROBOT_KEYS)
+        assert all(abl[k] == full[k] for k in ("latency_s", "motor_lag_s", "shoulder_viscous", "grip_close_s"))
+    with pytest.raises(perturb.ProfileError, match="not a class of realistic"):
+        perturb.parse_profile("realistic-torque_noise")
     with pytest.raises(perturb.ProfileError, match="unknown profile"):
         perturb.parse_profile("gentle")
     with pytest.raises(perturb.ProfileError, match="magnitude"):
