@@ -246,6 +246,8 @@ static float scale_of(const float p[4], float l1, float M, float b1, float g1)
  * off would put the CoM's parabola centimetres off at the catch. The prior: the total mass within SCALE_PRIOR_SD. */
 static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1, float g1, float vb, float vg)
 {
+    if (f->acc_fitted)
+        return;   /* the accelerometer sees the CoM itself */
     float p[4] = {m->hang.A, m->hang.C, m->P, m->Q};
     const float sc = scale_of(p, m->l1, m->M, b1, g1);
     const float h = 1e-3f;
@@ -258,8 +260,8 @@ static void com_scale_from_ratios(rc_flight_t *f, const rc_model_t *m, float b1,
         p[i] = keep;
         var += si * si * f->model_var;
     }
-    if (f->acc_fitted || !(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var >= 0.0f))
-        return;   /* (the accelerometer sees the CoM itself) */
+    if (!(fabsf(sc - 1.0f) <= SCALE_RANGE) || !(var >= 0.0f))
+        return;
     const float vp = SCALE_PRIOR_SD * SCALE_PRIOR_SD;
     const float fused = 1.0f + (sc - 1.0f) * vp / (vp + var);
     f->com_scale = fused;
@@ -367,6 +369,17 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
 /* The release CoM state and the lever arms from u1, u2 and the fused release state. */
 static void apply_com(rc_flight_t *f)
 {
+    f->tip_a = f->l1 - f->u1;
+    f->tip_b = f->l2 - f->u2;
+    if (f->acc_fitted && !f->acc_sensor_tip) {
+        /* the sensor was on the bar at the reference: the fit's a, b are the CoM and its velocity at the release,
+         * measured (the rates' put 0.05 rad/s of gyro noise into them) */
+        f->x0 = f->acc_c[0];
+        f->y0 = f->acc_c[1];
+        f->vx0 = f->acc_c[2];
+        f->vy0 = f->acc_c[3];
+        return;
+    }
     const rc_joint_t *r = &f->relf;
     float s1, c1, s12, c12;
     rc_sincosf(r->th1, &s1, &c1);
@@ -376,47 +389,41 @@ static void apply_com(rc_flight_t *f)
     f->y0 = -(f->u1 * c1 + f->u2 * c12);
     f->vx0 = f->u1 * c1 * r->dth1 + f->u2 * c12 * w12;
     f->vy0 = f->u1 * s1 * r->dth1 + f->u2 * s12 * w12;
-    if (f->acc_fitted && !f->acc_sensor_tip) {
-        /* the sensor was on the bar at the reference: the fit's a, b are the CoM and its velocity at the release,
-         * measured (the rates' put 0.05 rad/s of gyro noise into them) */
-        f->x0 = f->acc_c[0];
-        f->y0 = f->acc_c[1];
-        f->vx0 = f->acc_c[2];
-        f->vy0 = f->acc_c[3];
-    }
-    f->tip_a = f->l1 - f->u1;
-    f->tip_b = f->l2 - f->u2;
 }
 
-/* Cholesky solve of the 6 x 6 symmetric positive definite system a x = b (lower triangle of a used), in place;
- * false if it is not positive definite. */
-static bool spd_solve6(float a[6][6], float b[6])
+/* L D L^T of the 6 x 6 symmetric positive definite a (lower triangle used), in place, without square roots; false
+ * if it is not positive definite. The solve is split over two ticks (the tick budget): the factor on one, the
+ * substitutions on the next. */
+static bool ldl_factor6(float a[6][6])
 {
     for (int j = 0; j < 6; j++) {
         float d = a[j][j];
         for (int k = 0; k < j; k++)
-            d -= a[j][k] * a[j][k];
+            d -= a[j][k] * a[j][k] * a[k][k];
         if (!(d > 0.0f))
             return false;
-        a[j][j] = sqrtf(d);
+        a[j][j] = d;
+        const float inv = 1.0f / d;
         for (int i = j + 1; i < 6; i++) {
             float v = a[i][j];
             for (int k = 0; k < j; k++)
-                v -= a[i][k] * a[j][k];
-            a[i][j] = v / a[j][j];
+                v -= a[i][k] * a[j][k] * a[k][k];
+            a[i][j] = v * inv;
         }
     }
-    for (int i = 0; i < 6; i++) {
+    return true;
+}
+
+static void ldl_solve6(const float a[6][6], float b[6])
+{
+    for (int i = 0; i < 6; i++)
         for (int k = 0; k < i; k++)
             b[i] -= a[i][k] * b[k];
+    for (int i = 0; i < 6; i++)
         b[i] /= a[i][i];
-    }
-    for (int i = 5; i >= 0; i--) {
+    for (int i = 5; i >= 0; i--)
         for (int k = i + 1; k < 6; k++)
             b[i] -= a[k][i] * b[k];
-        b[i] /= a[i][i];
-    }
-    return true;
 }
 
 void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, const float acc[2], float t_sample,
@@ -439,6 +446,10 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
         f->acc_p[3] = -(f->u1 * c1 + f->u2 * c12) - ky;
         f->acc_p[4] = f->u1 * c1 * raw->dth1 + f->u2 * c12 * w12 - kvx;
         f->acc_p[5] = f->u1 * s1 * raw->dth1 + f->u2 * s12 * w12 - kvy;
+        for (int i = 0; i < 6; i++) {
+            const float sd = i < 2 ? ACC_U_SD * f->acc_p[i] : ACC_AB_SD;
+            f->acc_w[i] = (ACC_ROW_SD * ACC_ROW_SD) / (sd * sd);
+        }
         for (int i = 0; i < 21; i++) f->accN[i] = 0.0f;
         for (int i = 0; i < 6; i++) f->accr[i] = 0.0f;
         f->accF[0] = f->accF[1] = f->accD[0] = f->accD[1] = 0.0f;
@@ -447,6 +458,7 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
         f->acc_phi = phi_a;
         f->acc_n = 0u;
         f->acc_ref = true;
+        f->acc_factored = false;
         return;
     }
     {
@@ -474,20 +486,25 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
         f->accr[i] += rx[i] * yx + ry[i] * yy;
     }
     f->acc_n++;
-    if (f->acc_n < ACC_MIN_TICKS || f->acc_n % ACC_SOLVE_EVERY != ACC_SOLVE_PHASE)
+    if (f->acc_n < ACC_MIN_TICKS)
         return;
-    float a[6][6], b[6];
-    k = 0;
-    for (int i = 0; i < 6; i++) {
-        for (int j = 0; j <= i; j++)
-            a[i][j] = f->accN[k++];
-        const float sd = i < 2 ? ACC_U_SD * f->acc_p[i] : ACC_AB_SD;
-        const float w = (ACC_ROW_SD * ACC_ROW_SD) / (sd * sd);
-        a[i][i] += w;
-        b[i] = f->accr[i] + w * f->acc_p[i];
+    const unsigned ph = f->acc_n % ACC_SOLVE_EVERY;
+    if (ph == ACC_SOLVE_PHASE) {   /* the normal equations with the prior, factored */
+        k = 0;
+        for (int i = 0; i < 6; i++) {
+            for (int j = 0; j <= i; j++)
+                f->accL[i][j] = f->accN[k++];
+            f->accL[i][i] += f->acc_w[i];
+            f->accb[i] = f->accr[i] + f->acc_w[i] * f->acc_p[i];
+        }
+        f->acc_factored = ldl_factor6(f->accL);
+        return;
     }
-    if (!spd_solve6(a, b))
+    if (ph != ACC_SOLVE_PHASE + 1u || !f->acc_factored)
         return;
+    float *b = f->accb;   /* the next tick: the substitutions, and the fit flies */
+    ldl_solve6(f->accL, b);
+    f->acc_factored = false;
     if (!(fabsf(b[0] / f->acc_p[0] - 1.0f) < ACC_RANGE && fabsf(b[1] / f->acc_p[1] - 1.0f) < ACC_RANGE))
         return;
     f->u1 = b[0];

@@ -206,7 +206,9 @@ typedef struct {
     float accF[2], accD[2];   /* velocity and position of (sensor - CoM) relative to the reference's, less its
                                * velocity times time: the integrals of the specific force */
     float accN[21], accr[6];  /* normal equations of (u1, u2, -r(0), -r'(0)), lower triangle */
-    float acc_p[6];           /* the prior: the model's (u1, u2) and what it says of -r(0), -r'(0) */
+    float acc_p[6], acc_w[6]; /* the prior: the model's u1, u2 and what it says of a, b; its weights */
+    float accL[6][6], accb[6];/* the last solve's factor and right-hand side (split over two ticks) */
+    bool acc_factored;
     unsigned acc_n;
     float acc_var;            /* m^2: a row's error variance (the prior's weight) */
 } rc_flight_t;
