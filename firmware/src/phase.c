@@ -339,19 +339,40 @@ static float blend_offset(const rc_behaviour_t *b, float *doff, float *ddoff)
 /* Landing on a bar: above e_wrap the swing may go over the top, where theta1 wraps and k theta1 + b jumps, and
  * the natural constraint's PFL would ask for more than the actuator has: the bounded landing law takes the energy
  * out; below LAND_OUT_FRAC e_wrap the swing law takes over through a C1 blend from the present state. */
+static void land_end(rc_behaviour_t *b)
+{
+    b->landing = false;
+    rc_ident_reset(&b->ident, &b->model[b->holding]);   /* rows from the swing after the landing */
+    b->t_land = b->t;
+    start_blend(b, b->k * b->js.th1 + b->b, b->k, LAND_TB);
+    rc_pump_reset(&b->pump, b->energy);
+}
+
 static void land_update(rc_behaviour_t *b)
 {
     const float ew = b->e_wrap[b->holding];
     if (b->landing && b->energy < LAND_OUT_FRAC * ew) {
-        b->landing = false;
-        rc_ident_reset(&b->ident, &b->model[b->holding]);   /* rows from the swing after the landing */
-        b->t_land = b->t;
-        start_blend(b, b->k * b->js.th1 + b->b, b->k, LAND_TB);
-        rc_pump_reset(&b->pump, b->energy);
+        land_end(b);
     } else if (!b->landing && b->energy > ew) {
         b->landing = true;
         b->t_land = b->t;
     }
+}
+
+/* The same with the next leap armed (e_pump and the barrier of its constraint known): the landing's target
+ * (rc_land_target, rc_land_done): no landing below it; a landing ends there. True when a landing ended. */
+static bool land_update_to_leap(rc_behaviour_t *b, const rc_plan_t *plan)
+{
+    const float e_t = rc_land_target(&b->land_cfg, plan->e_pump, b->checked_barrier);
+    if (b->landing && rc_land_done(&b->land_cfg, e_t, plan->e_pump, b->energy, b->js.dth2)) {
+        land_end(b);
+        return true;
+    }
+    if (!b->landing && b->energy > b->e_wrap[b->holding] && b->energy >= e_t) {
+        b->landing = true;
+        b->t_land = b->t;
+    }
+    return false;
 }
 
 /* Swing on the natural constraint with the pump's offset (damping when e_target is below the energy); the
@@ -579,7 +600,16 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
     case RC_PHASE_SWING:
         if (b->phase == RC_PHASE_HANG && sane)
             calibrate_imu(b, in);
-        land_update(b);
+        /* the next leap armed and checked good: a landing takes out only what lies above its take-off energy
+         * and hands straight to its pump (the paper's landing posture is the next take-off's); else the landing
+         * hands over below LAND_OUT_FRAC e_wrap, and a plan waits for its handover blend */
+        const bool next_ok = plan != NULL && b->checked_ok && plan->plan_id == b->checked_id
+                             && plan->crc == b->checked_crc;
+        bool to_leap = false;   /* the landing reached the leap's target */
+        if (next_ok)
+            to_leap = land_update_to_leap(b, plan);
+        else
+            land_update(b);
         if (b->landing && b->phase == RC_PHASE_HANG) /* pushed into a big swing while hanging */
             enter(b, RC_PHASE_SWING);
         if (plan != NULL && (plan->plan_id != b->checked_id || plan->crc != b->checked_crc)) {
@@ -587,8 +617,9 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             b->checked_ok = plan_check(b, plan, &b->checked_barrier);
             b->checked_id = plan->plan_id;
             b->checked_crc = plan->crc;
-        } else if (plan != NULL && b->checked_ok && (b->landing || b->t - b->t_land < 2.0f * LAND_TB)) {
-            /* a good plan armed during a landing starts once it and its handover blend are over */
+        } else if (plan != NULL && b->checked_ok && !to_leap && (b->landing || b->t - b->t_land < 2.0f * LAND_TB)) {
+            /* a good plan armed during a landing that has not reached its target yet, or (armed after a landing
+             * without a target) within that landing's handover blend: it waits */
         } else if (plan != NULL && b->checked_ok && !b->bias_done) {
             /* hanging still first: the IMU's offset is calibrated before the first leap */
         } else if (plan != NULL) {

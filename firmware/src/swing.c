@@ -441,6 +441,10 @@ void rc_land_cfg_default(rc_land_cfg_t *c, float tau_max, float rate_max)
     c->p_sign = 1.0f;
     c->v_guard = 0.6f * rate_max;
     c->v_full = 0.8f * rate_max;
+    c->margin = 1.0f;
+    c->safe_frac = 0.95f;
+    c->top_frac = 0.99f;
+    c->calm_rate = 3.0f;
 }
 
 float rc_land_torque(const rc_land_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s)
@@ -461,4 +465,19 @@ float rc_land_torque(const rc_land_cfg_t *c, const rc_dyn_t *d, const rc_joint_t
     const float w = clampf((fabsf(s->dth2) - c->v_guard) / (c->v_full - c->v_guard), 0.0f, 1.0f);
     const float brake = s->dth2 > 0.0f ? -(c->s_max + c->d_max) : (c->s_max + c->d_max);
     return (1.0f - w) * tau + w * brake;
+}
+
+float rc_land_target(const rc_land_cfg_t *c, float e_pump, float barrier)
+{
+    /* a landing that took the swing below the next take-off's energy has to be pumped back (a swing's period or
+     * more): it stops where the pump can take over, and the climb takes the rest out on its way to the back
+     * extreme (it damps about a quarter of the level per half-swing) */
+    const float a = e_pump + (c->margin > 0.0f ? c->margin : 0.0f), s = c->safe_frac * barrier;
+    const float e = a > s ? a : s, lim = c->top_frac * barrier;
+    return e < lim ? e : lim;
+}
+
+bool rc_land_done(const rc_land_cfg_t *c, float e_target, float e_pump, float energy, float dth2)
+{
+    return energy < e_pump || (energy < e_target && fabsf(dth2) < c->calm_rate);
 }

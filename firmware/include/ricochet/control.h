@@ -137,10 +137,24 @@ typedef struct {
     float lead;           /* rad: the fold leads the rotation by this */
     float p_sign;         /* kg m^2/s: tanh width of the rotation's direction (p1 the momentum about the bar) */
     float v_guard, v_full;/* rad/s: the shoulder rate at which a brake (the whole budget) starts and takes over */
+    /* the landing's target with the next leap armed (rc_land_target, rc_land_done) */
+    float margin;         /* J: above the leap's e_pump, ... */
+    float safe_frac;      /* ... or up to this fraction of the plan constraint's barrier, whichever is higher, */
+    float top_frac;       /* ... but never above this fraction of it */
+    float calm_rate;      /* rad/s: the arm counts as out of a fold below this shoulder rate */
 } rc_land_cfg_t;
 
 void rc_land_cfg_default(rc_land_cfg_t *c, float tau_max, float rate_max);
 float rc_land_torque(const rc_land_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s);
+/* With the next leap armed (its take-off energy e_pump known), the landing has a target: it hands straight to
+ * that leap's pump (the climb from a swing, which trims the rest at the next back extreme) as soon as the swing
+ * lies below rc_land_target (a swing on the plan's constraint that the pump can take over without going over the
+ * bar: the higher of e_pump + margin and safe x the constraint's barrier, at most top x the barrier) with the arm
+ * not in a fold (|theta2'| below calm_rate: mid-fold the arm's motion still moves joules), or at once once it
+ * is below e_pump itself (each fold more is a joule the pump must put back). A catch that leaves less than the
+ * target is not landed at all (docs/control.md, "Catch and landing"). */
+float rc_land_target(const rc_land_cfg_t *c, float e_pump, float barrier);
+bool rc_land_done(const rc_land_cfg_t *c, float e_target, float e_pump, float energy, float dth2);
 
 /* ---- blend: a C1 offset that starts at (y0, y0') and decays critically damped with time constant tb ---- */
 void rc_blend_eval(float y0, float dy0, float tb, float t, float *off, float *doff, float *ddoff);
