@@ -61,6 +61,8 @@ void rc_pump_cfg_default(rc_pump_cfg_t *c)
     c->a_hold = 0.75f;
     c->front_frac = 0.9f;
     c->ahead_swing = 0.75f;
+    c->trim_rate = 0.2f;
+    c->trim_min = 0.2f;
     c->th2_lim = (float)RC_ROBOT_THETA2_MAX - 0.3f;
 }
 
@@ -92,6 +94,7 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->climb = false;
     p->from_swing = false;
     p->a_half = 0.0f;
+    p->d_half = 0.0f;
     p->p1f = 0.0f;
     p->ddlev = 0.0f;
 }
@@ -190,6 +193,17 @@ static float lev_of(rc_pump_t *p, float th1, float p1, float *dl_du, float *du_d
     return tv[j] + fr * (tv[j + 1] - tv[j]);
 }
 
+/* The climb from a swing above its target: the largest damping amplitude of a half-swing, what takes out the
+ * excess over it (a half-swing at amplitude A takes about trim_rate A of the level: the flip at its extreme), at
+ * least trim_min, at most a_trim. With the whole a_trim on every half-swing a level 10 % above the target came
+ * back 15-20 % under it (a period lost pumping it back). */
+static float trim_amp(const rc_pump_cfg_t *c, float level, float e_aim)
+{
+    if (!(level > e_aim) || !(level > 0.0f))
+        return c->a_trim;   /* below it: the damping is the level's own cut, as from rest */
+    return clampf((level - e_aim) / (c->trim_rate * level), c->trim_min, c->a_trim);
+}
+
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
                   float e_target, float e_cap, float dt, rc_ref_t *r)
 {
@@ -231,6 +245,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
             p->a_half = need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
             if (energy > (1.0f - c->reach_margin) * e_aim0 && p->a_half > c->a_hold)
                 p->a_half = c->a_hold;
+            p->d_half = trim_amp(c, energy, e_aim0);
             p->p1f = p1;
             p->from_swing = true;
         } else if (energy < c->e_rest && e_target > energy) {
@@ -303,6 +318,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
             p->a_half = reach > 0.0f && need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
             if (p->e_ext > (1.0f - c->reach_margin) * e_aim && p->a_half > c->a_hold)
                 p->a_half = c->a_hold;
+            p->d_half = p->from_swing ? trim_amp(c, p->e_ext, e_aim) : c->a_trim;
         } else {
             if (p->e_prev > c->e_rest)
                 learn(p, c, e_target);
@@ -359,7 +375,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         float aim = e_aim;
         if (p->from_swing && p1 > 0.0f && ahead < e_aim)
             aim = ahead > c->front_frac * e_aim ? ahead : c->front_frac * e_aim;
-        float want = clampf(c->k_lev * (aim - ahead), -c->a_trim, p->a_half);
+        float want = clampf(c->k_lev * (aim - ahead), -(p->from_swing ? p->d_half : c->a_trim), p->a_half);
         /* on the way down the level dips and recovers whatever the offset does (more of a pumping offset, more
          * dip): no more amplitude there than it has, or the dip feeds itself */
         if ((s->th1 >= 0.0f) != (p1 >= 0.0f) && want > p->amp_c)

@@ -72,6 +72,8 @@ typedef struct {
     float ahead_swing; /* the climb from a swing judges the level this fraction as far ahead as from rest (its
                         * half-swings, cut from a larger swing, were cut early: most first back extremes missed were
                         * short) */
+    float trim_rate;  /* per rad: the share of the level a damping half-swing of the climb takes (trim_amp) */
+    float trim_min;   /* rad: the least damping amplitude of the climb from a swing above its target */
     float th2_lim;    /* rad: the climb keeps k theta1 + b + offset within +-th2_lim */
 } rc_pump_cfg_t;
 
@@ -108,6 +110,7 @@ typedef struct {
     float dlev;       /* rate of lev, J/s */
     float ddlev;      /* its rate (filtered), J/s^2 */
     float a_half;     /* rad: the climb's largest amplitude in this half-swing */
+    float d_half;     /* rad: from a swing, its largest damping amplitude in this half-swing (trim_amp) */
     float p1f;        /* the climb's p1, kg m^2/s */
     bool climb;       /* the climb (from rest or a swing) rather than the per-half-swing law */
     bool from_swing;  /* the climb started from a swing (no kick) */
