@@ -197,7 +197,7 @@ static float lev_of(rc_pump_t *p, float th1, float p1, float *dl_du, float *du_d
  * excess over it (a half-swing at amplitude A takes about trim_rate A of the level: the flip at its extreme), at
  * least trim_min, at most a_trim. With the whole a_trim on every half-swing a level 10 % above the target came
  * back 15-20 % under it (a period lost pumping it back). */
-static float trim_amp(const rc_pump_cfg_t *c, float level, float e_aim)
+float rc_pump_trim_amp(const rc_pump_cfg_t *c, float level, float e_aim)
 {
     if (!(level > e_aim) || !(level > 0.0f))
         return c->a_trim;   /* below it: the damping is the level's own cut, as from rest */
@@ -245,7 +245,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
             p->a_half = need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
             if (energy > (1.0f - c->reach_margin) * e_aim0 && p->a_half > c->a_hold)
                 p->a_half = c->a_hold;
-            p->d_half = trim_amp(c, energy, e_aim0);
+            p->d_half = rc_pump_trim_amp(c, energy, e_aim0);
             p->p1f = p1;
             p->from_swing = true;
         } else if (energy < c->e_rest && e_target > energy) {
@@ -318,7 +318,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
             p->a_half = reach > 0.0f && need < reach ? c->a_climb * clampf(need / reach, c->half_min, 1.0f) : c->a_climb;
             if (p->e_ext > (1.0f - c->reach_margin) * e_aim && p->a_half > c->a_hold)
                 p->a_half = c->a_hold;
-            p->d_half = p->from_swing ? trim_amp(c, p->e_ext, e_aim) : c->a_trim;
+            p->d_half = p->from_swing ? rc_pump_trim_amp(c, p->e_ext, e_aim) : c->a_trim;
         } else {
             if (p->e_prev > c->e_rest)
                 learn(p, c, e_target);

@@ -541,8 +541,11 @@ static void start_landing(loop_t *L, const double s0[4])
 }
 static const double CATCH_5727[4] = {0.259, -2.468, 9.892, 7.848};
 
-/* The landing law takes the energy out within its budget (never at the actuator limit, so no saturation fault),
- * hands over to the swing law, settles; a plan armed during the landing starts only after it and its handover. */
+/* The landing law takes the energy out within its budget (never at the actuator limit, so no saturation fault).
+ * Without a plan it hands over to the swing law below 0.9 e_wrap and the swing settles. With the next leap armed
+ * during it, the landing has that leap's target: it is over once the swing is below rc_land_target with the arm
+ * out of a fold (or below e_pump), and the leap's pump starts at once (no handover wait); a swing above e_wrap but
+ * below the target is not landed at all. */
 static void test_landing_takes_energy_out(void **st)
 {
     (void)st;
@@ -552,8 +555,10 @@ static void test_landing_takes_energy_out(void **st)
     start_landing(&L, CATCH_5727);
     const double e0 = sim_energy(&L.sim);
     const float budget = L.beh.land_cfg.s_max + L.beh.land_cfg.d_max;
+    const float bar = rc_swing_barrier(&L.beh.model[RC_GRIP_A], lp.plan.k, lp.plan.b);
+    const float e_t = rc_land_target(&L.beh.land_cfg, lp.plan.e_pump, bar);
     long t_end = -1, t_pump = -1;
-    double tau_land = 0.0;
+    double tau_land = 0.0, e_end = 0.0, w_end = 0.0;
     for (long i = 0; i < 20000 && t_pump < 0; i++) {
         if (i == 50)
             L.armed = &lp.plan; /* armed during the landing */
@@ -565,22 +570,62 @@ static void test_landing_takes_energy_out(void **st)
             tau_land = fmax(tau_land, fabs((double)L.out.tau));
         } else if (t_end < 0) {
             t_end = i;
+            e_end = (double)L.beh.energy;
+            w_end = (double)L.beh.js.dth2;
         }
         if (L.beh.phase == RC_PHASE_PUMP)
             t_pump = i;
     }
-    printf("landing from %.1f J: over after %.2f s (%.1f J), peak |tau| %.1f N m (budget %.1f); the plan armed at "
-           "0.05 s pumps from %.2f s\n", e0, t_end * 1e-3, (double)L.tel.energy, tau_land, (double)budget,
+    printf("landing from %.1f J, the plan (e_pump %.1f J, target %.1f J) armed at 0.05 s: over after %.3f s at "
+           "%.1f J (shoulder %.2f rad/s), peak |tau| %.1f N m (budget %.1f); pumps from %.3f s\n", e0,
+           (double)lp.plan.e_pump, (double)e_t, t_end * 1e-3, e_end, w_end, tau_land, (double)budget,
            t_pump * 1e-3);
     assert_true(e0 > (double)L.beh.e_wrap[RC_GRIP_A]);
-    assert_true(t_end > 0 && t_end < 6000);
+    assert_true(t_end > 50 && t_end < 6000);
     assert_true(tau_land <= (double)budget + 1e-4 && (double)budget < 0.9 * RC_ROBOT_TAU_MAX);
-    assert_true(t_pump >= t_end + 2 * 300); /* after the landing and its handover blend (2 x 0.3 s) */
-    /* without a plan the swing then settles to HANG */
+    /* over at its target: below it and out of a fold, or below e_pump */
+    assert_true(e_end < (double)e_t);
+    assert_true(e_end < (double)lp.plan.e_pump || fabs(w_end) < (double)L.beh.land_cfg.calm_rate);
+    assert_true(t_pump >= t_end && t_pump <= t_end + 1); /* straight to the pump: no 2 x 0.3 s handover */
+
+    /* without a plan: over below 0.9 e_wrap, then the swing settles to HANG */
     start_landing(&L, CATCH_5727);
+    t_end = -1;
+    for (long i = 0; i < 20000 && t_end < 0; i++) {
+        loop_tick(&L);
+        if (!L.beh.landing)
+            t_end = i;
+    }
+    printf("landing from %.1f J without a plan: over after %.3f s at %.1f J\n", e0, t_end * 1e-3,
+           (double)L.beh.energy);
+    assert_true(t_end > 0 && (double)L.beh.energy < 0.9 * (double)L.beh.e_wrap[RC_GRIP_A]);
     assert_true(run_until(&L, RC_PHASE_HANG, 120000));
     assert_int_equal(L.beh.fault, RC_FAULT_NONE);
     assert_false(L.beh.landing);
+
+    /* a swing above e_wrap with the plan's target above it: no landing beyond the tick that checks the plan */
+    static leap_plan_t hi;
+    double A = 1.5;
+    do {
+        A += 0.05;
+        build_plan(&hi, 22, A, 0.5, 0.4, 0.8);
+    } while (hi.plan.e_pump < L.beh.e_wrap[RC_GRIP_A] + 2.0f);
+    const double S31[4] = {0.0, 0.0, 5.8 * sqrt(((double)L.beh.e_wrap[RC_GRIP_A] + 1.0) / 44.9), 0.0};
+    start_landing(&L, S31);
+    const double e1 = sim_energy(&L.sim);
+    L.armed = &hi.plan;
+    int landed = 0;
+    t_pump = -1;
+    for (long i = 0; i < 200 && t_pump < 0; i++) {
+        loop_tick(&L);
+        landed += L.beh.landing ? 1 : 0;
+        if (L.beh.phase == RC_PHASE_PUMP)
+            t_pump = i;
+    }
+    printf("a %.1f J swing (e_wrap %.1f J), the plan's e_pump %.1f J: landed %d ticks, pumps from tick %ld\n", e1,
+           (double)L.beh.e_wrap[RC_GRIP_A], (double)hi.plan.e_pump, landed, t_pump);
+    assert_true(e1 > (double)L.beh.e_wrap[RC_GRIP_A] && e1 < (double)hi.plan.e_pump);
+    assert_true(landed <= 1 && t_pump >= 0 && t_pump <= 2);
 }
 
 /* A landing that cannot take the energy out (the torque does not act) is bounded in time: 8 s, then FAULT

@@ -766,6 +766,68 @@ static void test_blend(void **st)
     assert_true(fabsf(v) < 1e-3f);
 }
 
+/* The landing's target with the next leap armed (rc_land_target): e_pump plus the margin, or the safe share of the
+ * plan constraint's barrier when that is higher (the pump takes over any swing below it), never above the top
+ * share; and when a landing is over (rc_land_done): below e_pump at once, below the target once the arm is out of
+ * a fold. */
+static void test_land_target(void **st)
+{
+    (void)st;
+    rc_land_cfg_t c;
+    rc_land_cfg_default(&c, (float)RC_ROBOT_TAU_MAX, (float)RC_ROBOT_RATE_MAX);
+    rc_model_t m;
+    rc_model_init(&m, false);
+    const float bar = rc_swing_barrier(&m, 0.5f, 0.0f);   /* 35.94 J (TABLE I, k = 0.5, b = 0) */
+    near(bar, 35.94, 0.05);
+    assert_true(c.margin > 0.0f && c.safe_frac < c.top_frac && c.top_frac < 1.0f);
+    /* a low e_pump: the pump takes over anything under the safe share and trims the rest */
+    near(rc_land_target(&c, 14.8f, bar), c.safe_frac * bar, 1e-4);
+    near(rc_land_target(&c, 28.8f, bar), c.safe_frac * bar, 1e-4);
+    /* an e_pump near the barrier (the planner's largest: 0.95 of it; the phase machine's refusal: above 0.97) */
+    const float ep = 0.965f * bar;
+    near(rc_land_target(&c, ep, bar), c.top_frac * bar, 1e-4);      /* e_pump + margin is over the top share */
+    near(rc_land_target(&c, 0.94f * bar, bar), c.top_frac * bar < 0.94f * bar + c.margin ? c.top_frac * bar
+                                                : 0.94f * bar + c.margin, 1e-4);
+    float last = 0.0f;
+    for (float e = 5.0f; e <= 0.97f * bar; e += 0.25f) {   /* monotone, at or above e_pump, never over the top */
+        const float t = rc_land_target(&c, e, bar);
+        assert_true(t >= last && t >= e && t <= c.top_frac * bar + 1e-5f && t >= c.safe_frac * bar - 1e-5f);
+        last = t;
+    }
+    /* over: below e_pump whatever the arm does; below the target only with the arm out of a fold */
+    const float tg = rc_land_target(&c, 28.8f, bar);
+    assert_true(rc_land_done(&c, tg, 28.8f, 28.7f, 12.0f));
+    assert_true(rc_land_done(&c, tg, 28.8f, tg - 0.1f, 0.5f * c.calm_rate));
+    assert_true(rc_land_done(&c, tg, 28.8f, tg - 0.1f, -0.5f * c.calm_rate));
+    assert_false(rc_land_done(&c, tg, 28.8f, tg - 0.1f, 2.0f * c.calm_rate));
+    assert_false(rc_land_done(&c, tg, 28.8f, tg + 0.1f, 0.0f));
+    assert_false(rc_land_done(&c, tg, 28.8f, 60.0f, 0.0f));
+}
+
+/* The climb's damping amplitude from a swing above its target (rc_pump_trim_amp): what takes the excess out at
+ * trim_rate of the level per radian, within trim_min..a_trim; a_trim at or below the target (the level's own cut
+ * then, as from rest). */
+static void test_pump_trim_amp(void **st)
+{
+    (void)st;
+    rc_pump_cfg_t c;
+    rc_pump_cfg_default(&c);
+    assert_true(c.trim_rate > 0.0f && c.trim_min > 0.0f && c.trim_min < c.a_trim);
+    /* 31.7 J to 28.8 J: 2.9 J of 31.7 J at 0.2 per rad: 0.457 rad */
+    near(rc_pump_trim_amp(&c, 31.7f, 28.8f), (31.7f - 28.8f) / (c.trim_rate * 31.7f), 1e-5);
+    /* the amplitude takes out the excess: trim_rate x A x level = level - target */
+    for (float lv = 27.0f; lv < 36.0f; lv += 0.5f) {
+        const float a = rc_pump_trim_amp(&c, lv, 26.5f);
+        if (a > c.trim_min && a < c.a_trim)
+            near(c.trim_rate * a * lv, lv - 26.5f, 1e-4);
+        assert_true(a >= c.trim_min - 1e-6f && a <= c.a_trim + 1e-6f);
+    }
+    near(rc_pump_trim_amp(&c, 28.9f, 28.8f), c.trim_min, 1e-7);    /* a small excess: the least amplitude */
+    near(rc_pump_trim_amp(&c, 60.0f, 14.8f), c.a_trim, 1e-7);      /* a large one: all of it */
+    near(rc_pump_trim_amp(&c, 20.0f, 28.8f), c.a_trim, 1e-7);      /* below the target */
+    near(rc_pump_trim_amp(&c, 28.8f, 28.8f), c.a_trim, 1e-7);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -784,6 +846,8 @@ int main(void)
         cmocka_unit_test(test_land_periodic_bounded),
         cmocka_unit_test(test_table_edges),
         cmocka_unit_test(test_blend),
+        cmocka_unit_test(test_land_target),
+        cmocka_unit_test(test_pump_trim_amp),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

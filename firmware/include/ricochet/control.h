@@ -72,7 +72,7 @@ typedef struct {
     float ahead_swing; /* the climb from a swing judges the level this fraction as far ahead as from rest (its
                         * half-swings, cut from a larger swing, were cut early: most first back extremes missed were
                         * short) */
-    float trim_rate;  /* per rad: the share of the level a damping half-swing of the climb takes (trim_amp) */
+    float trim_rate;  /* per rad: the share of the level a damping half-swing of the climb takes (rc_pump_trim_amp) */
     float trim_min;   /* rad: the least damping amplitude of the climb from a swing above its target */
     float th2_lim;    /* rad: the climb keeps k theta1 + b + offset within +-th2_lim */
 } rc_pump_cfg_t;
@@ -110,7 +110,7 @@ typedef struct {
     float dlev;       /* rate of lev, J/s */
     float ddlev;      /* its rate (filtered), J/s^2 */
     float a_half;     /* rad: the climb's largest amplitude in this half-swing */
-    float d_half;     /* rad: from a swing, its largest damping amplitude in this half-swing (trim_amp) */
+    float d_half;     /* rad: from a swing, its largest damping amplitude in this half-swing (rc_pump_trim_amp) */
     float p1f;        /* the climb's p1, kg m^2/s */
     bool climb;       /* the climb (from rest or a swing) rather than the per-half-swing law */
     bool from_swing;  /* the climb started from a swing (no kick) */
@@ -124,6 +124,11 @@ void rc_pump_reset(rc_pump_t *p, float energy_now);
  * r holds the constraint on entry (phi = k theta1 + b, dphi = k: the climb's level tables are built for it). */
 void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const rc_joint_t *s, float energy,
                   float e_target, float e_cap, float dt, rc_ref_t *r);
+
+/* The climb from a swing above its target e_aim: the largest damping amplitude of a half-swing from the level
+ * `level`, the one that takes out the excess (about trim_rate x amplitude x level a half-swing), within
+ * trim_min..a_trim; a_trim at or below the target. */
+float rc_pump_trim_amp(const rc_pump_cfg_t *c, float level, float e_aim);
 
 /* The least energy (above hanging at rest) that carries a swing on theta2 = k theta1 + b over the bar. */
 float rc_swing_barrier(const rc_model_t *m, float k, float b);
