@@ -9,8 +9,10 @@ pump then missed the first back extreme: 6.63 s and 6.28 s from the catch to the
 the swing is one the pump can take (below the target with the arm out of a fold, or below e_pump), and the pump
 takes off at the first back extreme.
 
-What is asserted is physics, not tuned figures: the landing ends no further below e_pump than one tick of the
-landing's largest power takes (its torque budget, 0.875 tau_max, times the rate limit, times the tick) and no
+What is asserted is physics, not tuned figures: the landing ends no further below e_pump than two ticks of the
+landing's largest power take (its torque budget, 0.875 tau_max, times the rate limit, times the tick: the
+firmware tests this tick's energy, and the torque it commands acts over the next tick; mid-fold, at 18 rad/s,
+the random courses' landings ended 0.9-1.1 J below e_pump) and no
 higher than the pump's ceiling (0.99 of the constraint's over-the-bar energy); no back extreme of the swing
 passes between the landing's end and the take-off (each would cost a swing's period); the take-off starts within
 the pump's tolerance of e_pump and releases without stalling."""
@@ -108,9 +110,9 @@ def test_the_landing_stops_near_the_next_take_off(flown):
         if not e_caught > max(ew, e_pump + 3.0):
             continue
         landed += 1
-        # the landing stops near the next take-off's energy: not below it by more than one tick of its largest
+        # the landing stops near the next take-off's energy: not below it by more than two ticks of its largest
         # power, not above what the pump can take without going over the bar
-        assert e_h >= e_pump - LAND_BUDGET * R.rate_max * PERIOD, (e_h, e_pump)
+        assert e_h >= e_pump - 2 * LAND_BUDGET * R.rate_max * PERIOD, (e_h, e_pump)
         assert e_h <= 0.99 * bar, (e_h, bar)
         # ... and the pump takes off at the first back extreme after it, at e_pump (its tolerance is 0.15 J on the
         # firmware's estimate)
