@@ -129,7 +129,10 @@ def after_plan(robot, plan):
 
 # firmware/src/phase.c: above e_wrap (the least energy with link 1 pointing up, V(pi, pi) of the holding frame's
 # model) the landing law takes energy out until it is below LAND_OUT_FRAC e_wrap; below e_wrap the swing law
-# blends in from the post-impact state
+# blends in from the post-impact state. (That is the landing without a plan. With the next leap armed at the catch
+# the landing runs to that plan's target, rc_land_target, up to 0.95 of its constraint's barrier: the start level
+# below stays the no-plan one, as the traverse's chained plans were made with it; docs/control.md, "What is not
+# done".)
 LAND_OUT_FRAC = 0.9
 
 
