@@ -487,7 +487,7 @@ float rc_land_target(const rc_land_cfg_t *c, float e_pump, float barrier)
 {
     /* a landing that took the swing below the next take-off's energy has to be pumped back (a swing's period or
      * more): it stops where the pump can take over, and the climb takes the rest out on its way to the back
-     * extreme (it damps about a quarter of the level per half-swing) */
+     * extreme (each half-swing damps only the excess, rc_pump_trim_amp) */
     const float a = e_pump + (c->margin > 0.0f ? c->margin : 0.0f), s = c->safe_frac * barrier;
     const float e = a > s ? a : s, lim = c->top_frac * barrier;
     return e < lim ? e : lim;
