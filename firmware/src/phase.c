@@ -874,7 +874,10 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
          * predicted rates put the sample age between them), the work from the sampled shoulder's increments */
         rc_ident_tick(&b->ident, &b->js, raw_joint(b, in).th2, tp, b->period);
     }
-    if (sane && !b->air && b->holding == RC_GRIP_A && b->bias_done && in->grip_on_bar[RC_GRIP_A])
+    /* the accelerometer's calibration from the first bar only: a catch at gripper a strikes the sensor itself
+     * (a later bar's rows, impact included, pulled a stairs leap's CoM 2 % off) */
+    if (sane && !b->air && b->holding == RC_GRIP_A && b->bias_done && in->grip_on_bar[RC_GRIP_A]
+        && b->leaps_done == 0)
         acc_cal_sample(b, in);
     b->tau = tau;
     {   /* the motor's torque over the coming tick (first order behind the command, the identified lag less the
