@@ -76,6 +76,7 @@ void rc_flight_start(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab,
     f->acc_ref = false;
     f->acc_fitted = false;
     f->acc_n = 0u;
+    f->acc_carry = false;
     f->g = m->g;
     f->k = rc_model_fly_coef(m);
     f->rel_k = f->k;
@@ -380,6 +381,15 @@ static void apply_com(rc_flight_t *f)
         f->vy0 = f->acc_c[3];
         return;
     }
+    if (f->acc_fitted && f->acc_carry) {
+        /* the sensor was the free end, its state at the reference carried from the take-off's fit:
+         * a = c0 - s(ref) + s'(ref) t0, b = v0 - s'(ref) */
+        f->x0 = f->acc_c[0] + f->acc_s[0] - f->acc_v[0] * f->acc_t0;
+        f->y0 = f->acc_c[1] + f->acc_s[1] - f->acc_v[1] * f->acc_t0;
+        f->vx0 = f->acc_c[2] + f->acc_v[0];
+        f->vy0 = f->acc_c[3] + f->acc_v[1];
+        return;
+    }
     const rc_joint_t *r = &f->relf;
     float s1, c1, s12, c12;
     rc_sincosf(r->th1, &s1, &c1);
@@ -438,12 +448,22 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
         /* the reference: the last sample taken while the gripper still held (the release tick's own, or a later
          * one as old as the samples are). The prior of a and b: the model's CoM and its velocity then */
         const float w12 = raw->dth1 + raw->dth2;
-        const float kvx = sensor_at_tip ? f->l1 * c1 * raw->dth1 + f->l2 * c12 * w12 : 0.0f;
-        const float kvy = sensor_at_tip ? f->l1 * s1 * raw->dth1 + f->l2 * s12 * w12 : 0.0f;
-        f->acc_p[0] = f->u1;
-        f->acc_p[1] = f->u2;
-        f->acc_p[2] = f->u1 * s1 + f->u2 * s12 - kx;
-        f->acc_p[3] = -(f->u1 * c1 + f->u2 * c12) - ky;
+        float kvx = sensor_at_tip ? f->l1 * c1 * raw->dth1 + f->l2 * c12 * w12 : 0.0f;
+        float kvy = sensor_at_tip ? f->l1 * s1 * raw->dth1 + f->l2 * s12 * w12 : 0.0f;
+        float kx0 = kx, ky0 = ky, du1 = 0.0f, du2 = 0.0f;
+        if (sensor_at_tip && f->acc_carry) {
+            /* the sensor's state from the take-off (the rows' u is then u less the lengths' error) */
+            kx0 = f->acc_s[0] - f->acc_v[0] * t_sample;
+            ky0 = f->acc_s[1] - f->acc_v[1] * t_sample;
+            kvx = f->acc_v[0];
+            kvy = f->acc_v[1];
+            du1 = f->acc_dl[0];
+            du2 = f->acc_dl[1];
+        }
+        f->acc_p[0] = f->u1 - du1;
+        f->acc_p[1] = f->u2 - du2;
+        f->acc_p[2] = f->u1 * s1 + f->u2 * s12 - kx0;
+        f->acc_p[3] = -(f->u1 * c1 + f->u2 * c12) - ky0;
         f->acc_p[4] = f->u1 * c1 * raw->dth1 + f->u2 * c12 * w12 - kvx;
         f->acc_p[5] = f->u1 * s1 * raw->dth1 + f->u2 * s12 * w12 - kvy;
         for (int i = 0; i < 6; i++) {
@@ -515,6 +535,126 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
     for (int i = 0; i < 4; i++)
         f->acc_c[i] = b[2 + i];
     apply_com(f);
+}
+
+void rc_flight_acc_carry(rc_flight_t *f, const float s[2], const float v[2], const float dl[2])
+{
+    for (int i = 0; i < 2; i++) {
+        f->acc_s[i] = s[i];
+        f->acc_v[i] = v[i];
+        f->acc_dl[i] = dl[i];
+    }
+    f->acc_carry = true;
+}
+
+/* ---- the sensor's own motion in the take-off from gripper b ----
+ * Still hanging, the free end's position is kinematic, s(t) - bar = (l1 + dl1) e1 + (l2 + dl2) e12; the specific
+ * force integrated twice from a reference gives D(t) = s(t) - s(ref) - s'(ref) tau + g tau^2 / 2, so
+ *   D(t) - g tau^2 / 2 - (l1 e1 + l2 e12) = dl1 e1 + dl2 e12 - (s(ref) - bar) - s'(ref) tau:
+ * the flight's rows with -dl in place of u, angles only. The lengths (0.2 % off: 16 mm/s at the free end's
+ * speed) and the free end's velocity at the reference come out; carried across the release, they are what the
+ * flight's fit needs to read the CoM off its a, b. */
+#define HANG_DL_SD 0.002f   /* the prior's spread of the lengths, relative (robot.json's tolerance) */
+#define HANG_MIN 100u       /* samples before the first solve */
+void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *raw, float phi_a)
+{
+    float s1, c1, s12, c12;
+    rc_sincosf(raw->th1, &s1, &c1);
+    rc_sincosf(raw->th1 + raw->th2, &s12, &c12);
+    const float w12 = raw->dth1 + raw->dth2;
+    h->l1 = m->l1;
+    h->l2 = m->l2;
+    h->g = m->g;
+    h->p[0] = 0.0f;
+    h->p[1] = 0.0f;
+    h->p[2] = -(m->l1 * s1 + m->l2 * s12);
+    h->p[3] = m->l1 * c1 + m->l2 * c12;
+    h->p[4] = -(m->l1 * c1 * raw->dth1 + m->l2 * c12 * w12);
+    h->p[5] = -(m->l1 * s1 * raw->dth1 + m->l2 * s12 * w12);
+    for (int i = 0; i < 6; i++) {
+        const float sd = i == 0 ? HANG_DL_SD * m->l1 : (i == 1 ? HANG_DL_SD * m->l2 : ACC_AB_SD);
+        h->w[i] = (ACC_ROW_SD * ACC_ROW_SD) / (sd * sd);
+        h->r[i] = 0.0f;
+    }
+    for (int i = 0; i < 21; i++) h->N[i] = 0.0f;
+    h->F[0] = h->F[1] = h->D[0] = h->D[1] = 0.0f;
+    h->t = 0.0f;
+    h->phi = phi_a;
+    h->n = 0u;
+    h->on = true;
+    h->solved = false;
+    h->factored = false;
+}
+
+void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, const float acc[2], float dt)
+{
+    if (!h->on)
+        return;
+    {
+        const float mid = h->phi + 0.5f * rc_wrap_pi(phi_a - h->phi);
+        float sp, cp;
+        rc_sincosf(mid, &sp, &cp);
+        const float wx = acc[0] * sp + acc[1] * cp, wy = -acc[0] * cp + acc[1] * sp;
+        const float Fx = h->F[0] + wx * dt, Fy = h->F[1] + wy * dt;
+        h->D[0] += 0.5f * (h->F[0] + Fx) * dt;
+        h->D[1] += 0.5f * (h->F[1] + Fy) * dt;
+        h->F[0] = Fx;
+        h->F[1] = Fy;
+        h->t += dt;
+        h->phi = phi_a;
+    }
+    float s1, c1, s12, c12;
+    rc_sincosf(raw->th1, &s1, &c1);
+    rc_sincosf(raw->th1 + raw->th2, &s12, &c12);
+    const float tau = h->t;
+    const float rx[6] = {-s1, -s12, 1.0f, 0.0f, tau, 0.0f}, ry[6] = {c1, c12, 0.0f, 1.0f, 0.0f, tau};
+    const float yx = h->D[0] - (h->l1 * s1 + h->l2 * s12);
+    const float yy = h->D[1] - 0.5f * h->g * tau * tau + (h->l1 * c1 + h->l2 * c12);
+    int k = 0;
+    for (int i = 0; i < 6; i++) {
+        for (int j = 0; j <= i; j++)
+            h->N[k++] += rx[i] * rx[j] + ry[i] * ry[j];
+        h->r[i] += rx[i] * yx + ry[i] * yy;
+    }
+    h->n++;
+    if (h->n < HANG_MIN)
+        return;
+    const unsigned ph = h->n % ACC_SOLVE_EVERY;
+    if (ph == ACC_SOLVE_PHASE) {
+        k = 0;
+        for (int i = 0; i < 6; i++) {
+            for (int j = 0; j <= i; j++)
+                h->L[i][j] = h->N[k++];
+            h->L[i][i] += h->w[i];
+            h->b[i] = h->r[i] + h->w[i] * h->p[i];
+        }
+        h->factored = ldl_factor6(h->L);
+        return;
+    }
+    if (ph != ACC_SOLVE_PHASE + 1u || !h->factored)
+        return;
+    ldl_solve6(h->L, h->b);
+    h->factored = false;
+    if (!(fabsf(h->b[0]) < 5.0f * HANG_DL_SD * h->l1 && fabsf(h->b[1]) < 5.0f * HANG_DL_SD * h->l2))
+        return;   /* lengths a percent off: not this robot, or not a clean take-off */
+    for (int i = 0; i < 6; i++)
+        h->x[i] = h->b[i];
+    h->solved = true;
+}
+
+bool rc_acc_hang_state(const rc_acc_hang_t *h, float s[2], float v[2], float dl[2])
+{
+    if (!h->on || !h->solved)
+        return false;
+    const float tau = h->t;
+    /* s(t) = s(ref) + s'(ref) tau + D - g tau^2 / 2, s'(t) = s'(ref) + F - g tau (relative to the bar) */
+    s[0] = -h->x[2] - h->x[4] * tau + h->D[0];
+    s[1] = -h->x[3] - h->x[5] * tau + h->D[1] - 0.5f * h->g * tau * tau;
+    v[0] = -h->x[4] + h->F[0];
+    v[1] = -h->x[5] + h->F[1] - h->g * tau;
+    dl[0] = -h->x[0];
+    dl[1] = -h->x[1];
+    return true;
 }
 
 void rc_flight_solve_tick(rc_flight_t *f, const rc_model_t *m, const rc_table_t *tab, const rc_joint_t *s,

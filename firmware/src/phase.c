@@ -554,8 +554,33 @@ static void flight_acc(rc_behaviour_t *b, const rc_inputs_t *in, float tf)
     const rc_joint_t raw = raw_joint(b, in);
     const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],
                           (in->acc_a[1] - b->acc_off[1]) / b->acc_gain[1]};
-    rc_flight_acc_sample(&b->flight, &raw, in->phi_a - b->imu_bias, acc, tf - b->age, b->holding == RC_GRIP_B,
-                         b->period);
+    const float ts = tf - b->age;
+    if (b->holding == RC_GRIP_B && ts <= 0.0f && b->acc_hang.on) {
+        /* a sample still taken on the bar: the take-off's fit follows the sensor to it, the flight's reference */
+        if (b->air)   /* (the release tick's own sample the take-off has taken already) */
+            rc_acc_hang_sample(&b->acc_hang, &raw, in->phi_a - b->imu_bias, acc, b->period);
+        float sp[2], vp[2], dl[2];
+        if (rc_acc_hang_state(&b->acc_hang, sp, vp, dl))
+            rc_flight_acc_carry(&b->flight, sp, vp, dl);
+    }
+    rc_flight_acc_sample(&b->flight, &raw, in->phi_a - b->imu_bias, acc, ts, b->holding == RC_GRIP_B, b->period);
+}
+
+/* The take-off from gripper b: the accelerometer (the free end) against the angles, from the take-off's first
+ * sample on (flight.c, rc_acc_hang_t): the sensor's state at the release. */
+static void takeoff_acc(rc_behaviour_t *b, const rc_inputs_t *in)
+{
+    if (b->holding != RC_GRIP_B || !b->acc_cal || !in->acc_ok)
+        return;
+    const rc_joint_t raw = raw_joint(b, in);
+    const float phi = in->phi_a - b->imu_bias;
+    if (!b->acc_hang.on) {
+        rc_acc_hang_start(&b->acc_hang, &b->model[RC_GRIP_B], &raw, phi);
+        return;
+    }
+    const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],
+                          (in->acc_a[1] - b->acc_off[1]) / b->acc_gain[1]};
+    rc_acc_hang_sample(&b->acc_hang, &raw, phi, acc, b->period);
 }
 
 static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
@@ -617,8 +642,11 @@ static void mass_from_flight(rc_behaviour_t *b)
     const rc_model_t *h = &b->model[b->holding];
     if (!f->acc_fitted)
         return;
-    const float uu = f->u1 * f->u1 + f->u2 * f->u2;
-    const float M = (h->P * f->u1 + h->Q * f->u2) / uu;   /* least squares of P = M u1, Q = M u2 */
+    /* the sensor at the free end: the fit's u is the CoM's offset less the lengths' errors the take-off found */
+    const bool tip = f->acc_sensor_tip && f->acc_carry;
+    const float u1 = f->u1 + (tip ? f->acc_dl[0] : 0.0f), u2 = f->u2 + (tip ? f->acc_dl[1] : 0.0f);
+    const float uu = u1 * u1 + u2 * u2;
+    const float M = (h->P * u1 + h->Q * u2) / uu;   /* least squares of P = M u1, Q = M u2 */
     if (!(uu > 0.0f && fabsf(M / h->M - 1.0f) < MASS_RANGE))
         return;
     rc_ident_est_t e = {0};
@@ -745,6 +773,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             float phi, dphi, ddphi;
             rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
             start_blend(b, phi, dphi, BLEND_TB);
+            b->acc_hang.on = false;   /* the take-off's accelerometer reference: its first tick */
             enter(b, RC_PHASE_TAKEOFF);
             tau = takeoff_torque(b);
         }
@@ -756,6 +785,8 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             tau = swing_torque(b, 0.0f, b->e_top);
             break;
         }
+        if (sane)
+            takeoff_acc(b, in);
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
             release(b, in); /* a valid armed plan, checked just above */
             grip_hold = false;

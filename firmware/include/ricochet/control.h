@@ -233,7 +233,41 @@ typedef struct {
     bool acc_factored;
     unsigned acc_n;
     float acc_var;            /* m^2: a row's error variance (the prior's weight) */
+    /* the sensor's own state at the reference, carried across the release from the take-off (rc_acc_hang_t):
+     * with gripper b holding the sensor is the free end and moves at the reference; known, the fit's a, b give
+     * the CoM and its velocity as they do for gripper a */
+    bool acc_carry;
+    float acc_s[2], acc_v[2]; /* m, m/s: the sensor's position relative to the bar and velocity at the reference */
+    float acc_dl[2];          /* m: the links' lengths less the model's (the take-off's fit) */
 } rc_flight_t;
+
+/* ---- the sensor's own motion in the take-off from gripper b (flight.c, rc_acc_hang_*) ----
+ * Hanging from gripper b the IMU at gripper a is the free end, s(t) = bar + l1 e1 + l2 e12: its specific force
+ * integrated twice from a reference sample against the angles gives the lengths' errors dl1, dl2 and the sensor's
+ * velocity at the reference, angles only (no rates). Least squares on the same rows as the flight's fit. */
+typedef struct {
+    bool on;                  /* reference taken */
+    bool solved, factored;
+    float l1, l2, g;
+    float phi, t;             /* the previous sample's link-a angle; s since the reference */
+    float F[2], D[2];         /* the specific force's integrals (world), from the reference */
+    float N[21], r[6];        /* normal equations of (-dl1, -dl2, -(s(ref) - bar), -s'(ref)), lower triangle */
+    float p[6], w[6];         /* the prior (the model's lengths, the angles' and rates' reference state), weights */
+    float L[6][6], b[6];      /* the factor and right-hand side (split over two ticks) */
+    float x[6];               /* the last solution */
+    unsigned n;
+} rc_acc_hang_t;
+
+/* The reference sample (model frame, gripper b holding: link 1 is link b), link a's angle. */
+void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *raw, float phi_a);
+/* One calibrated accelerometer sample with its raw joint sample, still hanging; solves every 16th. */
+void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, const float acc[2], float dt);
+/* The sensor at the last sample: position relative to the bar, velocity, and the lengths' errors (false if not
+ * solved yet). */
+bool rc_acc_hang_state(const rc_acc_hang_t *h, float s[2], float v[2], float dl[2]);
+/* The flight's accelerometer reference is the sensor at s, moving at v (relative to the bar): call before the
+ * reference sample. */
+void rc_flight_acc_carry(rc_flight_t *f, const float s[2], const float v[2], const float dl[2]);
 
 /* Start a flight from the measured release state s (model frame, gripper 1 on bar A at the origin).
  * tab: the plan's flight table on 0..tf (hold outside). */

@@ -34,6 +34,7 @@ typedef struct {
     long acc_n;
     float acc_gain[2], acc_off[2];/* measured = gain x true + off, set at each release */
     bool acc_cal;                 /* calibrated: the flight uses the accelerometer */
+    rc_acc_hang_t acc_hang;       /* the sensor's motion in the take-off from gripper b (control.h) */
     float mass;                   /* kg: the total mass the last flight's accelerometer implied (0: none yet) */
     /* the hanging robot identified from the swing (ident.h): rows while on a bar, a solve each second of
      * pumping; a trusted estimate replaces the models (both frames) and brings the shoulder friction's
