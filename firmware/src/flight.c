@@ -404,7 +404,12 @@ static void apply_com(rc_flight_t *f)
 /* L D L^T of the 6 x 6 symmetric positive definite a (lower triangle used), in place, without square roots; false
  * if it is not positive definite. The solve is split over two ticks (the tick budget): the factor on one, the
  * substitutions on the next. */
-static bool ldl_factor6(float a[6][6])
+#if defined(__GNUC__)
+#define LDL_INLINE inline __attribute__((always_inline))   /* both fits' copies: the flight's tick budget */
+#else
+#define LDL_INLINE inline
+#endif
+static LDL_INLINE bool ldl_factor6(float a[6][6])
 {
     for (int j = 0; j < 6; j++) {
         float d = a[j][j];
@@ -424,7 +429,7 @@ static bool ldl_factor6(float a[6][6])
     return true;
 }
 
-static void ldl_solve6(const float a[6][6], float b[6])
+static LDL_INLINE void ldl_solve6(const float a[6][6], float b[6])
 {
     for (int i = 0; i < 6; i++)
         for (int k = 0; k < i; k++)

@@ -139,13 +139,23 @@ void rc_can_put_raw(uint8_t data[8], const rc_can_sig_t *s, int64_t raw)
     store_le(data, rc_can_pack(load_le(data), s, raw));
 }
 
+/* lroundf (half away from zero), without the library call (telemetry packs a dozen signals a tick: the tick
+ * budget). |x| >= 2^23 is a whole number already; below, x less its truncation is exact. */
+static int64_t round_half_away(float x)
+{
+    if (!(fabsf(x) < 8388608.0f))
+        return (int64_t)x;
+    const float t = (float)(int32_t)x, d = x - t;
+    return (int64_t)t + (d >= 0.5f ? 1 : (d <= -0.5f ? -1 : 0));
+}
+
 /* Raw bounds of the physical range (exact for this protocol's scales: the ranges are whole raw counts). */
-static int64_t raw_lo(const rc_can_sig_t *s) { return (int64_t)lroundf((s->min - s->offset) / s->scale); }
+static int64_t raw_lo(const rc_can_sig_t *s) { return round_half_away((s->min - s->offset) / s->scale); }
 static int64_t raw_hi(const rc_can_sig_t *s)
 {
     if (s->len == 32u && !s->is_signed && s->scale == 1.0f)
         return (int64_t)0xFFFFFFFFu;   /* float cannot hold 2^32 - 1 exactly */
-    return (int64_t)lroundf((s->max - s->offset) / s->scale);
+    return round_half_away((s->max - s->offset) / s->scale);
 }
 
 int64_t rc_can_phys_to_raw(const rc_can_sig_t *s, float v)
@@ -154,7 +164,7 @@ int64_t rc_can_phys_to_raw(const rc_can_sig_t *s, float v)
         return 0;
     const float r = (v - s->offset) / s->scale;
     const int64_t lo = raw_lo(s), hi = raw_hi(s);
-    return r <= (float)lo ? lo : r >= (float)hi ? hi : (int64_t)lroundf(r);
+    return r <= (float)lo ? lo : r >= (float)hi ? hi : round_half_away(r);
 }
 
 void rc_can_put_phys(uint8_t data[8], const rc_can_sig_t *s, float v)
