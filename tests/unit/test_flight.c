@@ -453,6 +453,151 @@ static void test_accelerometer_finds_the_com(void **st)
     assert_true(missed_without >= 1);
 }
 
+/* A leap from gripper b: the IMU's accelerometer (at gripper a) is then the free end, and it moves at the release,
+ * so the flight's fit alone leaves its a, b with the sensor's own unknown position and velocity. The take-off's
+ * fit (rc_acc_hang_t) follows the sensor while it still hangs, s(t) = bar + l1 e1 + l2 e12, from its first sample
+ * (angles only: the lengths' errors and the free end's velocity), and carries its state across the release
+ * (rc_flight_acc_carry). The plant (sim frame 1: hanging from gripper b) is test_accelerometer_finds_the_com's
+ * robot with its links 0.2 % long and short; the belief has its A, C, P, Q (with the model's lengths) and a mass
+ * 0.5 % high. Flown from 0.4 s of hanging (the free swing that arrives at the plan's release) with exact samples:
+ * the release CoM velocity within a few mm/s and the catch within 10 mm; without the take-off's fit (the rates
+ * for the release velocity, what the firmware did before) the lengths' error alone is 10-20 mm/s. */
+typedef struct {
+    double min_miss, dx, dy, dvx, dvy;
+} gripb_result_t;
+
+static gripb_result_t fly_from_b(const fplan_t *p, const sim_params_t *sp, const rc_model_t *m, bool carry, bool noisy)
+{
+    acrobot_sim_t s;
+    sim_init(&s);
+    s.par[1] = *sp;   /* frame 1: hanging from gripper b, the sensor (gripper a) the free end */
+    const sim_params_t sw = {sp->m2, sp->m1, sp->l2, sp->l1, sp->l2 - sp->lc2, sp->l1 - sp->lc1, sp->I2, sp->I1, sp->g};
+    s.par[0] = sw;
+    s.frame = 1;
+    s.grip_cmd[0] = false;
+    s.grip_cmd[1] = true;
+    sim_add_bar(&s, p->d, p->h);
+    /* the take-off: the free swing that arrives at the release, integrated back 0.4 s and flown forward */
+    const int n_to = 400;
+    rc_outputs_t hold = {0};
+    hold.grip_close[1] = true;
+    sim_set_state(&s, p->R.th1, p->R.th2, p->R.dth1, p->R.dth2);
+    sim_step(&s, &hold, -1e-3 * n_to, 8 * n_to);
+    s.t = -1e-3 * n_to;
+    s.have_acc = false;
+    rc_acc_hang_t hg;
+    hg.on = false;
+    rc_inputs_t in;
+    rc_joint_t j;
+    for (int i = 0; i <= n_to; i++) {
+        sim_sensors(&s, &in);
+        j.th1 = in.phi_a + in.q + (float)PI_D; j.th2 = -in.q; j.dth1 = in.dphi_a + in.dq; j.dth2 = -in.dq;
+        float a[2] = {in.acc_a[0], in.acc_a[1]};
+        rc_joint_t ja = j;
+        float pa = in.phi_a;
+        if (noisy) {
+            a[0] += (float)(0.08 * gauss());
+            a[1] += (float)(0.08 * gauss());
+            const float e = (float)(0.002 * gauss());
+            ja.th1 += e;
+            pa += e;
+        }
+        if (i == 0)
+            rc_acc_hang_start(&hg, m, &ja, pa);
+        else
+            rc_acc_hang_sample(&hg, &ja, pa, a, 1e-3f);
+        if (i < n_to)
+            sim_step(&s, &hold, 1e-3, 4);
+    }
+    /* the plant's CoM at the release (relative to the bar) and its velocity */
+    const double M = sp->m1 + sp->m2, P = sp->m1 * sp->lc1 + sp->m2 * sp->l1, Q = sp->m2 * sp->lc2;
+    const double t12 = s.th1 + s.th2, w12 = s.dth1 + s.dth2;
+    const double x0 = (P * sin(s.th1) + Q * sin(t12)) / M, y0 = -(P * cos(s.th1) + Q * cos(t12)) / M;
+    const double vx0 = (P * cos(s.th1) * s.dth1 + Q * cos(t12) * w12) / M;
+    const double vy0 = (P * sin(s.th1) * s.dth1 + Q * sin(t12) * w12) / M;
+    rc_flight_t f;
+    const rc_gains_t g = {400.0f, 40.0f};
+    rc_flight_start(&f, m, &p->tab, &j, (float)p->d, (float)p->h, (float)p->tf);
+    rc_flight_set_incr_var(&f, 0.0f);
+    rc_flight_set_rate_var(&f, 0.0f, 0.0f);
+    rc_flight_set_model_var(&f, 0.002f * 0.002f);
+    float sv[3][2];
+    if (carry && rc_acc_hang_state(&hg, sv[0], sv[1], sv[2]))
+        rc_flight_acc_carry(&f, sv[0], sv[1], sv[2]);
+    float th1u = j.th1;
+    const int n = (int)(1.3 * p->tf / 1e-3);
+    for (int i = 0; i < n; i++) {
+        sim_sensors(&s, &in);
+        j.th1 = in.phi_a + in.q + (float)PI_D; j.th2 = -in.q; j.dth1 = in.dphi_a + in.dq; j.dth2 = -in.dq;
+        th1u += rc_wrap_pi(j.th1 - th1u);
+        j.th1 = th1u;
+        const float t = (float)(i * 1e-3);
+        float a[2] = {in.acc_a[0], in.acc_a[1]};
+        rc_joint_t ja = j;
+        float pa = in.phi_a;
+        if (noisy) {
+            a[0] += (float)(0.08 * gauss());
+            a[1] += (float)(0.08 * gauss());
+            const float e = (float)(0.002 * gauss());
+            ja.th1 += e;
+            pa += e;
+        }
+        rc_flight_fit_sample(&f, m, &j, 1e-3f);
+        rc_flight_acc_sample(&f, &ja, pa, a, t, true, 1e-3f);
+        rc_flight_solve_tick(&f, m, &p->tab, &j, t);
+        float tau = rc_flight_torque(&f, m, &p->tab, &j, t, &g);
+        tau = tau > 40.0f ? 40.0f : (tau < -40.0f ? -40.0f : tau);
+        rc_outputs_t o = {0};
+        o.tau = -tau;   /* hal.h: the model frame's torque, holding b, is minus the port's */
+        sim_step(&s, &o, 1e-3, 4);
+    }
+    const gripb_result_t r = {s.min_miss, (double)f.x0 - x0, (double)f.y0 - y0, (double)f.vx0 - vx0,
+                              (double)f.vy0 - vy0};
+    return r;
+}
+
+static void test_accelerometer_from_gripper_b(void **st)
+{
+    (void)st;
+    acrobot_sim_t s0;
+    sim_init(&s0);
+    sim_params_t sp = s0.par[0];
+    sp.m1 = 1.03; sp.m2 = 0.98; sp.lc1 = 0.515; sp.lc2 = 0.49; sp.I1 = 0.09; sp.I2 = 0.078;
+    const double l1m = sp.l1, l2m = sp.l2;
+    sp.l1 *= 1.002; sp.l2 *= 0.998;
+    const double P = sp.m1 * sp.lc1 + sp.m2 * sp.l1, Q = sp.m2 * sp.lc2;
+    const double C = sp.I2 + sp.m2 * sp.lc2 * sp.lc2, A = sp.I1 + sp.m1 * sp.lc1 * sp.lc1 + sp.m2 * sp.l1 * sp.l1 + C;
+    /* the belief: the model's lengths, the plant's A, C, P, Q, both masses 0.5 % high */
+    const double eps = 0.005, m1 = sp.m1 * (1 + eps), m2 = sp.m2 * (1 + eps);
+    const double lc2 = Q / m2, I2 = C - Q * lc2, lc1 = (P - m2 * l1m) / m1, I1 = A - C - m1 * lc1 * lc1 - m2 * l1m * l1m;
+    rc_model_t m;
+    rc_model_make(&m, (float)m1, (float)m2, (float)l1m, (float)l2m, (float)lc1, (float)lc2, (float)I1, (float)I2,
+                  (float)sp.g);
+    const size_t cases[] = {1, 3, 4, 5};
+    int missed_without = 0;
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        fplan_t p;
+        make_plan(&p, CASES[cases[c]].R, CASES[cases[c]].d, 0.0, CASES[cases[c]].tf, CASES[cases[c]].th2f_min);
+        const gripb_result_t on = fly_from_b(&p, &sp, &m, true, false), off = fly_from_b(&p, &sp, &m, false, false);
+        rng_state = 11 + c;
+        const gripb_result_t noisy = fly_from_b(&p, &sp, &m, true, true);
+        printf("d=%.2f from gripper b: release CoM off by (%.2f, %.2f) mm, (%.2f, %.2f) mm/s, miss %.1f mm; without "
+               "the take-off's fit (%.2f, %.2f) mm, (%.2f, %.2f) mm/s, miss %.1f mm\n", p.d, 1e3 * on.dx, 1e3 * on.dy,
+               1e3 * on.dvx, 1e3 * on.dvy, 1e3 * on.min_miss, 1e3 * off.dx, 1e3 * off.dy, 1e3 * off.dvx,
+               1e3 * off.dvy, 1e3 * off.min_miss);
+        printf("  noisy (0.08 m/s^2, 2 mrad): release CoM off by (%.2f, %.2f) mm, (%.2f, %.2f) mm/s, miss %.1f mm\n",
+               1e3 * noisy.dx, 1e3 * noisy.dy, 1e3 * noisy.dvx, 1e3 * noisy.dvy, 1e3 * noisy.min_miss);
+        assert_true(fabs(noisy.dx) < 4e-3 && fabs(noisy.dy) < 4e-3);
+        assert_true(fabs(noisy.dvx) < 1.5e-2 && fabs(noisy.dvy) < 1.5e-2);
+        assert_true(noisy.min_miss < 0.010);
+        assert_true(fabs(on.dx) < 2e-3 && fabs(on.dy) < 2e-3);
+        assert_true(fabs(on.dvx) < 4e-3 && fabs(on.dvy) < 4e-3);
+        assert_true(on.min_miss < 0.010);
+        missed_without += off.min_miss > 0.010;
+    }
+    assert_true(missed_without >= 1);
+}
+
 /* Jaws that close 15 ms after a command given on a 1 ms tick catch at 15 ms + a whole number of ticks: near the
  * catch the solve holds T on that grid and makes the tip meet the bar there (a tick is 8 mm at 8 m/s). */
 static void test_catch_time_on_the_jaws_grid(void **st)
@@ -504,6 +649,7 @@ int main(void)
         cmocka_unit_test(test_correction_across_range),
         cmocka_unit_test(test_flight_fits_the_robot_it_flies),
         cmocka_unit_test(test_accelerometer_finds_the_com),
+        cmocka_unit_test(test_accelerometer_from_gripper_b),
         cmocka_unit_test(test_catch_time_on_the_jaws_grid),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
