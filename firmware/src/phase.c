@@ -615,8 +615,8 @@ static void mass_from_flight(rc_behaviour_t *b)
 {
     const rc_flight_t *f = &b->flight;
     const rc_model_t *h = &b->model[b->holding];
-    if (!f->acc_fitted)
-        return;
+    if (!f->acc_fitted || f->acc_sensor_tip)
+        return;   /* (at the free end the sensor's u carry the link lengths' errors) */
     const float uu = f->u1 * f->u1 + f->u2 * f->u2;
     const float M = (h->P * f->u1 + h->Q * f->u2) / uu;   /* least squares of P = M u1, Q = M u2 */
     if (!(uu > 0.0f && fabsf(M / h->M - 1.0f) < MASS_RANGE))

@@ -3,6 +3,7 @@ gripper once while pumping, the IMU's angle offset, calibrated hanging still bef
 sample age the port reports, predicted away. Through the real path: the SIL binary with plant files."""
 import json
 import subprocess
+from dataclasses import replace
 
 import pytest
 
@@ -66,11 +67,18 @@ def test_the_summary_reports_what_the_identification_found_not_the_belief(sil_bi
     plant = {"A": 0.1 + 0.55 ** 2 + 1.0 + c, "P": 0.55 + 1.0, "C": c, "Q": belief["Q"]}
     # the model flown is the estimate's robot; at the end it hangs from bar B, so "flown" is in gripper b's frame,
     # where link 2 is link a (lc2 measured from the shoulder)
-    r = ident["robot"]
+    # after the flight the total mass is the one its accelerometer found (the plant's 2 kg, within 0.1 %), so the
+    # robot flown is the estimate's A, C, P, Q with that mass (the host's from_identified on a belief that weighs it)
+    mass = s["firmware_estimates"]["mass_kg"]
+    assert abs(mass / (BELIEF["m1"] + BELIEF["m2"]) - 1) < 0.001, mass
+    b0 = load()
+    m2 = b0.m2 * mass / b0.M
+    r = vars(from_identified(replace(b0, m1=mass - m2, m2=m2), ident["A"], ident["C"], ident["P"], ident["Q"]))
     assert flown["holding"] == "b"
     for fk, v in (("m2", r["m1"]), ("m1", r["m2"]), ("I2", r["I1"]), ("I1", r["I2"]),
                   ("lc2", BELIEF["l1"] - r["lc1"]), ("lc1", BELIEF["l2"] - r["lc2"])):
         assert abs(flown[fk] - v) < 1e-4, (fk, flown[fk], v)
+    r = ident["robot"]
     assert s["leaps"][0]["caught"] and s["leaps"][0]["stable"], s["leaps"][0]["outcome"]
     # the estimate moved off the belief towards the plant (A +4.1 %, P +3.3 %) and lands within 0.5 % of it
     for k in ("A", "P"):
@@ -80,9 +88,9 @@ def test_the_summary_reports_what_the_identification_found_not_the_belief(sil_bi
         assert abs(ident[k] / plant[k] - 1) < 0.01, (k, ident[k], plant[k])
     # lc1 = (P - m2 l1) / m1: P within 0.5 % is lc1 within 0.0078 m (the pump from rest climbs in 3.5 s now: P
     # +0.33 %, lc1 +5.2 mm; the 17 s pump before it left P +0.1 %)
-    # the host's ricochet.params.from_identified builds the same robot from the same A, C, P, Q (the traverse
-    # plans for it)
-    host = from_identified(load(), ident["A"], ident["C"], ident["P"], ident["Q"])
+    # the host's ricochet.params.from_identified builds the same robot from the same A, C, P, Q and the mass the
+    # firmware weighs it with (the traverse plans for it)
+    host = from_identified(replace(b0, m1=mass - m2, m2=m2), ident["A"], ident["C"], ident["P"], ident["Q"])
     for k in ("m1", "m2", "lc1", "lc2", "I1", "I2"):
         assert abs(getattr(host, k) - r[k]) < 2e-5 * max(1.0, abs(r[k])), (k, getattr(host, k), r[k])
     assert abs(ident["robot"]["lc1"] - 0.55) < 0.008 and abs(ident["robot"]["I1"] - 0.1) < 0.005, ident["robot"]

@@ -123,9 +123,10 @@ def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
     ident = json.loads((rep / "sil_summary.json").read_text())["firmware_estimates"]["identified"]
     assert s["robot"]["frame"] == "gripper a" and s["robot"]["rows"] == ident["rows"] > 0
     assert s["robot"]["trusted"] == ident["trusted"] and not s["robot"]["applied"]
+    # "flown" is the belief with the total mass the flights' accelerometer found (the plant's, within 0.1 %)
     for k in ("A", "C", "P", "Q"):
         assert found[k]["identified"] == ident[k], k
-        assert found[k]["flown"] == pytest.approx(found[k]["belief"], rel=1e-6), k
+        assert found[k]["flown"] == pytest.approx(found[k]["belief"], rel=2e-3), k
         if ident["trusted"]:
             assert abs(found[k]["identified"] / found[k]["plant"] - 1) < 0.01, k
     md = (rep / "summary.md").read_text()
