@@ -171,12 +171,11 @@ def test_bad_campaign_arguments_are_refused(tmp_path):
 
 def test_a_seeded_realistic_campaign_holds_its_level(tmp_path):
     """Issue 12's make-test campaign: 60 leaps of the realistic profile (every class at once, d 2.5..8 m, h
-    -0.5..0.5 m). The issue asks for 57; the firmware catches 32-38 of 60 (seeds 1-4; 55-58 % over 200 runs), so
-    this holds that level with room for the binomial spread a change of the firmware reshuffles (2.5 standard
-    deviations, 10 leaps) and every miss must end in a defined fault."""
+    -0.5..0.5 m) must catch at least 57 (the firmware catches 60, 60, 60, 60, 59, 59 over seeds 1-6), and every
+    miss must end in a defined fault."""
     r = _robust(tmp_path, "realistic", "--profile", "realistic", "--runs", 60, "--seed", 1, "--workers", 2)
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
     assert res["runs"] == 60 and res["never_released"] == 0 and res["not_planned"] == 0
     assert res["misses_ending_in_fault"] == res["runs"] - res["caught"]
-    assert res["caught"] >= 24, res["caught"]
+    assert res["caught"] >= 57, res["caught"]
