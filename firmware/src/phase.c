@@ -640,13 +640,11 @@ static void mass_from_flight(rc_behaviour_t *b)
 {
     const rc_flight_t *f = &b->flight;
     const rc_model_t *h = &b->model[b->holding];
-    if (!f->acc_fitted)
-        return;
-    /* the sensor at the free end: the fit's u is the CoM's offset less the lengths' errors the take-off found */
-    const bool tip = f->acc_sensor_tip && f->acc_carry;
-    const float u1 = f->u1 + (tip ? f->acc_dl[0] : 0.0f), u2 = f->u2 + (tip ? f->acc_dl[1] : 0.0f);
-    const float uu = u1 * u1 + u2 * u2;
-    const float M = (h->P * u1 + h->Q * u2) / uu;   /* least squares of P = M u1, Q = M u2 */
+    if (!f->acc_fitted || f->acc_sensor_tip)
+        return;   /* (at the free end the sensor's u carry the link lengths' errors; the take-off's fit measures
+                   * them, acc_dl, but a mass from them is not measured yet) */
+    const float uu = f->u1 * f->u1 + f->u2 * f->u2;
+    const float M = (h->P * f->u1 + h->Q * f->u2) / uu;   /* least squares of P = M u1, Q = M u2 */
     if (!(uu > 0.0f && fabsf(M / h->M - 1.0f) < MASS_RANGE))
         return;
     rc_ident_est_t e = {0};
