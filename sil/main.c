@@ -294,6 +294,8 @@ static json_t *estimates_json(const rc_behaviour_t *b, int id_grip)
     json_object_set_new(o, "jaw_time_b_s", json_real(b->jaw_time[1]));
     json_object_set_new(o, "mass_kg", b->mass > 0.0f ? json_real(b->mass) : json_null());   /* from the flight */
     json_object_set_new(o, "accelerometer_calibrated", json_boolean(b->acc_cal));
+    json_object_set_new(o, "accelerometer_gain", json_pack("[f, f]", b->acc_gain[0], b->acc_gain[1]));
+    json_object_set_new(o, "accelerometer_offset_m_s2", json_pack("[f, f]", b->acc_off[0], b->acc_off[1]));
     json_object_set_new(o, "imu_bias_rad", json_real(b->imu_bias));
     json_object_set_new(o, "imu_calibrated", json_boolean(b->bias_done));
     const rc_ident_est_t *e = &b->id_est;
