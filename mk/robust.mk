@@ -3,7 +3,7 @@
 # the 1,000-leap one whose figures docs/robustness.md quotes.
 .PHONY: bench-robust robust-1000
 BENCH_TARGETS += bench-robust
-ROBUST_BENCH_RUNS ?= 100
+ROBUST_BENCH_RUNS ?= 1000
 
 bench-robust: $(SIL_BIN) venv
 	@mkdir -p $(BUILD)/bench
