@@ -206,3 +206,18 @@ def test_bad_bus_spec_is_refused(tmp_path, spec):
                         "--report", str(tmp_path / "r")], capture_output=True, text=True, cwd=REPO,
                        env={"PYTHONPATH": str(REPO / "tools"), "PATH": "/usr/bin:/bin"})
     assert p.returncode == 2 and "bus spec" in p.stderr
+
+
+def test_downloads_get_through_the_realistic_can_loss(sil_bin, tmp_path):
+    """Issue 12: the realistic profile loses up to 1 % of the CAN frames each way, and a 1108 B plan (~170 frames)
+    then gets through whole about one time in five; the robot refuses the spoiled ones (ERR_SEQUENCE) and keeps
+    its previous good state, the traverse downloads them again (for up to TRANSPORT_RETRY_S of wall time), and the
+    course is flown. The ten tries allowed before failed 4 of 25 realistic default-course traverses."""
+    belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
+    plant = tmp_path / "plant.json"
+    plant.write_text(json.dumps(dict(belief, can_loss=0.01)))
+    p, rep, s = traverse(tmp_path, CATCHING, "--plant", str(plant), "--seed", "3", "--no-animation")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert s["all_caught"] and s["leaps_caught"] == 3
+    again = [e for _, e in s["events"] if "again after a transport failure" in e]
+    assert again, s["events"]

@@ -46,8 +46,10 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
 # the robot's answers that mean a frame of the download was lost on the way (ISO-TP sequence broken, the
 # transfer timed out, a CRC spoiled), not that the plan is bad: the download is made again
 TRANSPORT_REASONS = ("ERR_SEQUENCE", "ERR_TIMEOUT", "ERR_CRC", "ERR_LENGTH")
-TRANSPORT_RETRIES = 10   # per plan: at 0.5 % loss each way a 1108 B download (~170 frames) gets through 43 % of
-#                          the time, so 10 tries fail once in ~300 plans
+TRANSPORT_RETRY_S = 30.0  # wall seconds a plan's download (or arm) is made again after lost frames: the robot keeps
+#                          swinging on its bar meanwhile. At the realistic profile's 1 % loss each way a 1108 B
+#                          download (~170 frames) gets through 18 % of the time; the 10 tries allowed before failed
+#                          a plan in 4 of 25 realistic traverses of the default course (ERR_SEQUENCE)
 PHASES = sil.PHASES
 FAULTS = ("NONE", "MISSED_CATCH", "NO_PLAN", "SENSOR", "SATURATION", "OVERRUN")
 
@@ -213,16 +215,15 @@ class Follower:
         self.events = []             # (robot time, text): downloads, arms, phase changes
         self.failure = None          # (leap index, reason) when the robot refused a plan or an arm
         self.download_ms = []
-        self.retries = {}            # (what, leap) -> transport failures (a lost frame) retried so far
+        self.retries = {}            # (what, leap) -> wall time of its first transport failure (a lost frame)
 
     def _retry(self, i, what, e):
         """A lost frame spoils a download (ERR_SEQUENCE, ERR_TIMEOUT at the robot, or no answer here) or an arm
-        (no answer): the robot kept its previous good state, so the same request is simply made again, up to
-        TRANSPORT_RETRIES times per plan and request. True when it will be retried."""
-        n = self.retries.get((what, i), 0)
-        if n >= TRANSPORT_RETRIES:
+        (no answer): the robot kept its previous good state, so the same request is simply made again, for up to
+        TRANSPORT_RETRY_S of wall time per plan and request. True when it will be retried."""
+        t0 = self.retries.setdefault((what, i), time.monotonic())
+        if time.monotonic() - t0 > TRANSPORT_RETRY_S:
             return False
-        self.retries[(what, i)] = n + 1
         self._event(f"{what} {i + 1} again after a transport failure ({e})")
         return True
 
