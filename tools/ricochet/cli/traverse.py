@@ -277,6 +277,11 @@ class Follower:
         if self.failure:
             return
         n = len(self.blobs)
+        # an arm whose acknowledgement was lost: the robot's status shows the plan armed, or its leap flown (the
+        # retried arm then met ERR_PHASE, and the traverse waited for an arm that had happened)
+        while self.armed < self.loaded and (self.leaps_done > self.armed or self.armed_id == self.ids[self.armed]):
+            self.armed += 1
+            self._event(f"plan {self.armed} armed (the robot's status shows it; its acknowledgement was lost)")
         # download plan i once plan i - 1 is armed (the firmware stores it beside the armed one), in a loadable phase
         i = self.loaded
         if i < n and self.armed == i and self.phase in ("HANG", "SWING", "PUMP"):
