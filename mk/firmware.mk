@@ -89,7 +89,7 @@ $(TICK_BENCH): tests/bench/tick_bench.c $(TEST_SUPPORT_OBJ) $(FW_LIB) | $(GEN)/r
 	@mkdir -p $(@D)
 	$(CC) $(TEST_CFLAGS) $< $$(./mk/support-objs.sh $(FW_LIB) $(TEST_SUPPORT_OBJ)) $(FW_LIB) -lm -Wl,-z,now -o $@
 
-# -z now: no lazy symbol binding inside the counted ticks. A 2.6 m level leap planned by the planner (falls back to plan_builder's plan if the planner is unavailable).
+# -z now: no lazy symbol binding inside the counted ticks. A 2.6 m level leap planned by the planner (falls back to plan_builder's plan if the planner is unavailable), flown twice: from gripper a, then from gripper b.
 bench-firmware: $(TICK_BENCH) image image-pil
 	@mkdir -p $(BUILD)/bench
 	-$(VENV)/bin/ricochet takeoff --d 2.6 --h 0 --plan-id 26 --out $(BENCH_PLAN) >/dev/null

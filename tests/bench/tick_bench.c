@@ -2,7 +2,9 @@
  * flies the reduced-model plant (tests/support/acrobot_sim.c) through a leap; around sampled ticks the counters
  * are zeroed just before rc_fw_step and dumped just after, so each dump holds one tick of firmware only.
  *   valgrind --tool=callgrind --combine-dumps=yes --callgrind-out-file=OUT tick_bench LOG [PLAN.bin] [SECONDS]
- * The robot first hangs HANG_FIRST s with the plan stored but not armed. To reach the fault phase too, the IMU is reported bad for 10 ticks 1.5 s before the end, and the firmware is
+ * The robot first hangs HANG_FIRST s with the plan stored but not armed; after its catch the same plan is loaded
+ * and armed again for a second leap, from gripper b (robot.json's robot is symmetric, so its swapped model flies
+ * the same plan): that take-off carries the accelerometer's fit of the free end. To reach the fault phase too, the IMU is reported bad for 10 ticks 1.5 s before the end, and the firmware is
  * aborted back to a safe phase 0.75 s before the end (so hanging after a fault is measured as well).
  * LOG gets one line per dump, in dump order: "tick phase_before phase_after". Without valgrind the client
  * requests do nothing and the run just reports the phases visited. */
@@ -50,6 +52,8 @@ int main(int argc, char **argv)
     acrobot_sim_t sim;
     sim_init(&sim);
     sim_add_bar(&sim, (double)p.d, (double)p.h);
+    sim_add_bar(&sim, 2.0 * (double)p.d, 2.0 * (double)p.h);
+    int rearmed = 0;
     FILE *log = fopen(argv[1], "w");
     if (!log) {
         perror(argv[1]);
@@ -72,6 +76,14 @@ int main(int argc, char **argv)
         if (k == (long)(HANG_FIRST / (double)cfg.period) && rc_fw_arm(&fw, p.plan_id) != RC_OK) {
             fprintf(stderr, "tick_bench: arming refused\n");
             return 1;
+        }
+        if (!rearmed && sim.catches == 1 && rc_fw_phase(&fw) == RC_PHASE_SWING) {
+            /* the second leap, from bar 1 with gripper b */
+            if (rc_fw_load_plan(&fw, plan, plan_len, NULL, NULL) != RC_OK || rc_fw_arm(&fw, p.plan_id) != RC_OK) {
+                fprintf(stderr, "tick_bench: the second leap's plan refused\n");
+                return 1;
+            }
+            rearmed = 1;
         }
         const int before = rc_fw_phase(&fw);
         const int dense = before == RC_PHASE_TAKEOFF || before == RC_PHASE_FLIGHT || before == RC_PHASE_CATCH ||
