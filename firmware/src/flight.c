@@ -441,6 +441,24 @@ static LDL_INLINE void ldl_solve6(const float a[6][6], float b[6])
             b[i] -= a[k][i] * b[k];
 }
 
+/* One period of the accelerometer: its mean specific force into the world at the period's middle angle (from
+ * *phi, the previous sample's, to phi), then its velocity F and position D (trapezoid) since the reference. */
+static inline void integrate_acc(float *phi_prev, float phi, const float acc[2], float dt, float F[2], float D[2],
+                                 float *t)
+{
+    const float mid = *phi_prev + 0.5f * rc_wrap_pi(phi - *phi_prev);
+    float sp, cp;
+    rc_sincosf(mid, &sp, &cp);
+    const float wx = acc[0] * sp + acc[1] * cp, wy = -acc[0] * cp + acc[1] * sp;
+    const float Fx = F[0] + wx * dt, Fy = F[1] + wy * dt;
+    D[0] += 0.5f * (F[0] + Fx) * dt;
+    D[1] += 0.5f * (F[1] + Fy) * dt;
+    F[0] = Fx;
+    F[1] = Fy;
+    *t += dt;
+    *phi_prev = phi;
+}
+
 void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, const float acc[2], float t_sample,
                           bool sensor_at_tip, float dt)
 {
@@ -486,20 +504,7 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
         f->acc_factored = false;
         return;
     }
-    {
-        /* the period's mean specific force into the world at its middle angle; its velocity, then its position */
-        const float mid = f->acc_phi + 0.5f * rc_wrap_pi(phi_a - f->acc_phi);
-        float sp, cp;
-        rc_sincosf(mid, &sp, &cp);
-        const float wx = acc[0] * sp + acc[1] * cp, wy = -acc[0] * cp + acc[1] * sp;
-        const float Fx = f->accF[0] + wx * dt, Fy = f->accF[1] + wy * dt;
-        f->accD[0] += 0.5f * (f->accF[0] + Fx) * dt;
-        f->accD[1] += 0.5f * (f->accF[1] + Fy) * dt;
-        f->accF[0] = Fx;
-        f->accF[1] = Fy;
-        f->acc_t += dt;
-        f->acc_phi = phi_a;
-    }
+    integrate_acc(&f->acc_phi, phi_a, acc, dt, f->accF, f->accD, &f->acc_t);
     /* the two rows of this sample, t after the release (tr after the reference) */
     const float tr = f->acc_t, t = tr + f->acc_t0;
     const float rx[6] = {-s1, -s12, 1.0f, 0.0f, t, 0.0f}, ry[6] = {c1, c12, 0.0f, 1.0f, 0.0f, t};
@@ -595,19 +600,7 @@ void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, co
 {
     if (!h->on)
         return;
-    {
-        const float mid = h->phi + 0.5f * rc_wrap_pi(phi_a - h->phi);
-        float sp, cp;
-        rc_sincosf(mid, &sp, &cp);
-        const float wx = acc[0] * sp + acc[1] * cp, wy = -acc[0] * cp + acc[1] * sp;
-        const float Fx = h->F[0] + wx * dt, Fy = h->F[1] + wy * dt;
-        h->D[0] += 0.5f * (h->F[0] + Fx) * dt;
-        h->D[1] += 0.5f * (h->F[1] + Fy) * dt;
-        h->F[0] = Fx;
-        h->F[1] = Fy;
-        h->t += dt;
-        h->phi = phi_a;
-    }
+    integrate_acc(&h->phi, phi_a, acc, dt, h->F, h->D, &h->t);
     float s1, c1, s12, c12;
     rc_sincosf(raw->th1, &s1, &c1);
     rc_sincosf(raw->th1 + raw->th2, &s12, &c12);

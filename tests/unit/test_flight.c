@@ -351,6 +351,33 @@ static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_m
     return fly_fit_acc(p, sp, m, fit, model_var, ACC_NONE);
 }
 
+/* The robot of the fit tests: link a heavier and shifted, link b lighter, inertias 5-8 % off, its lengths scaled
+ * by la and lb; and the firmware's model of it: the same hanging A, C, P, Q (as the identification on the bar
+ * finds them) with robot.json's lengths and both masses 0.5 % high (what the hanging dynamics cannot see). */
+typedef struct {
+    double M, P, Q, C, A;   /* the plant's */
+} off_robot_t;
+
+static off_robot_t off_robot(double la, double lb, sim_params_t *sp, rc_model_t *m)
+{
+    acrobot_sim_t s0;
+    sim_init(&s0);
+    *sp = s0.par[0];
+    const double l1m = sp->l1, l2m = sp->l2;
+    sp->m1 = 1.03; sp->m2 = 0.98; sp->lc1 = 0.515; sp->lc2 = 0.49; sp->I1 = 0.09; sp->I2 = 0.078;
+    sp->l1 *= la; sp->l2 *= lb;
+    off_robot_t r;
+    r.M = sp->m1 + sp->m2; r.P = sp->m1 * sp->lc1 + sp->m2 * sp->l1; r.Q = sp->m2 * sp->lc2;
+    r.C = sp->I2 + sp->m2 * sp->lc2 * sp->lc2;
+    r.A = sp->I1 + sp->m1 * sp->lc1 * sp->lc1 + sp->m2 * sp->l1 * sp->l1 + r.C;
+    const double eps = 0.005, m1 = sp->m1 * (1 + eps), m2 = sp->m2 * (1 + eps);
+    const double lc2 = r.Q / m2, I2 = r.C - r.Q * lc2, lc1 = (r.P - m2 * l1m) / m1;
+    const double I1 = r.A - r.C - m1 * lc1 * lc1 - m2 * l1m * l1m;
+    rc_model_make(m, (float)m1, (float)m2, (float)l1m, (float)l2m, (float)lc1, (float)lc2, (float)I1, (float)I2,
+                  (float)sp->g);
+    return r;
+}
+
 /* A robot that is not the model: link a heavier and shifted, link b lighter, the inertias 5-8 % off. The
  * firmware's model has this robot's hanging parameters exactly (A, C, P, Q, as the identification on the bar
  * finds them) but a total mass 0.5 % high (the hanging dynamics cannot see it): its CoM sits 0.5 % too close to
@@ -359,18 +386,10 @@ static fit_result_t fly_fit(const fplan_t *p, const sim_params_t *sp, const rc_m
 static void test_flight_fits_the_robot_it_flies(void **st)
 {
     (void)st;
-    acrobot_sim_t s0;
-    sim_init(&s0);
-    sim_params_t sp = s0.par[0];
-    sp.m1 = 1.03; sp.m2 = 0.98; sp.lc1 = 0.515; sp.lc2 = 0.49; sp.I1 = 0.09; sp.I2 = 0.078;
-    const double M = sp.m1 + sp.m2, P = sp.m1 * sp.lc1 + sp.m2 * sp.l1, Q = sp.m2 * sp.lc2;
-    const double C = sp.I2 + sp.m2 * sp.lc2 * sp.lc2, A = sp.I1 + sp.m1 * sp.lc1 * sp.lc1 + sp.m2 * sp.l1 * sp.l1 + C;
-    /* the same A, C, P, Q with m1, m2 both 0.5 % heavier */
-    const double eps = 0.005, m1 = sp.m1 * (1 + eps), m2 = sp.m2 * (1 + eps);
-    const double lc2 = Q / m2, I2 = C - Q * lc2, lc1 = (P - m2 * sp.l1) / m1, I1 = A - C - m1 * lc1 * lc1 - m2 * sp.l1 * sp.l1;
+    sim_params_t sp;
     rc_model_t m;
-    rc_model_make(&m, (float)m1, (float)m2, (float)sp.l1, (float)sp.l2, (float)lc1, (float)lc2, (float)I1, (float)I2,
-                  (float)sp.g);
+    const off_robot_t r = off_robot(1.0, 1.0, &sp, &m);
+    const double M = r.M, P = r.P, Q = r.Q, C = r.C, A = r.A, eps = 0.005;
     /* the plant's own flight ratios (flight.c's b' = c5 / c2, g' = c4 / c2 from the parallel axes) */
     const double alpha = A - (P * P + Q * Q) / M, beta = Q * (sp.l1 - P / M), gamma = C - Q * Q / M;
     const double b_true = beta / alpha, g_true = gamma / alpha;
@@ -407,17 +426,10 @@ static void test_flight_fits_the_robot_it_flies(void **st)
 static void test_accelerometer_finds_the_com(void **st)
 {
     (void)st;
-    acrobot_sim_t s0;
-    sim_init(&s0);
-    sim_params_t sp = s0.par[0];
-    sp.m1 = 1.03; sp.m2 = 0.98; sp.lc1 = 0.515; sp.lc2 = 0.49; sp.I1 = 0.09; sp.I2 = 0.078;
-    const double M = sp.m1 + sp.m2, P = sp.m1 * sp.lc1 + sp.m2 * sp.l1, Q = sp.m2 * sp.lc2;
-    const double C = sp.I2 + sp.m2 * sp.lc2 * sp.lc2, A = sp.I1 + sp.m1 * sp.lc1 * sp.lc1 + sp.m2 * sp.l1 * sp.l1 + C;
-    const double eps = 0.005, m1 = sp.m1 * (1 + eps), m2 = sp.m2 * (1 + eps);
-    const double lc2 = Q / m2, I2 = C - Q * lc2, lc1 = (P - m2 * sp.l1) / m1, I1 = A - C - m1 * lc1 * lc1 - m2 * sp.l1 * sp.l1;
+    sim_params_t sp;
     rc_model_t m;
-    rc_model_make(&m, (float)m1, (float)m2, (float)sp.l1, (float)sp.l2, (float)lc1, (float)lc2, (float)I1, (float)I2,
-                  (float)sp.g);
+    const off_robot_t pl = off_robot(1.0, 1.0, &sp, &m);
+    const double M = pl.M, P = pl.P, Q = pl.Q;
     const size_t cases[] = {3, 4, 5};
     int missed_without = 0;
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
@@ -559,20 +571,10 @@ static gripb_result_t fly_from_b(const fplan_t *p, const sim_params_t *sp, const
 static void test_accelerometer_from_gripper_b(void **st)
 {
     (void)st;
-    acrobot_sim_t s0;
-    sim_init(&s0);
-    sim_params_t sp = s0.par[0];
-    sp.m1 = 1.03; sp.m2 = 0.98; sp.lc1 = 0.515; sp.lc2 = 0.49; sp.I1 = 0.09; sp.I2 = 0.078;
-    const double l1m = sp.l1, l2m = sp.l2;
-    sp.l1 *= 1.002; sp.l2 *= 0.998;
-    const double P = sp.m1 * sp.lc1 + sp.m2 * sp.l1, Q = sp.m2 * sp.lc2;
-    const double C = sp.I2 + sp.m2 * sp.lc2 * sp.lc2, A = sp.I1 + sp.m1 * sp.lc1 * sp.lc1 + sp.m2 * sp.l1 * sp.l1 + C;
     /* the belief: the model's lengths, the plant's A, C, P, Q, both masses 0.5 % high */
-    const double eps = 0.005, m1 = sp.m1 * (1 + eps), m2 = sp.m2 * (1 + eps);
-    const double lc2 = Q / m2, I2 = C - Q * lc2, lc1 = (P - m2 * l1m) / m1, I1 = A - C - m1 * lc1 * lc1 - m2 * l1m * l1m;
+    sim_params_t sp;
     rc_model_t m;
-    rc_model_make(&m, (float)m1, (float)m2, (float)l1m, (float)l2m, (float)lc1, (float)lc2, (float)I1, (float)I2,
-                  (float)sp.g);
+    (void)off_robot(1.002, 0.998, &sp, &m);
     const size_t cases[] = {1, 3, 4, 5};
     int missed_without = 0;
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
