@@ -9,8 +9,8 @@ from ricochet.sim import campaign, perturb
 
 def add_arguments(p):
     p.add_argument("--profile", default="realistic",
-                   help=f"perturbation profile: {', '.join(perturb.PROFILES)}, optionally NAME@MAGNITUDE "
-                        "(default realistic)")
+                   help=f"perturbation profile: {', '.join(perturb.PROFILES)}, or realistic-CLASS[-CLASS...] (realistic "
+                        "with those classes at the belief: an ablation), optionally NAME@MAGNITUDE (default realistic)")
     p.add_argument("--runs", type=int, default=100, help="leaps to fly (default 100)")
     p.add_argument("--seed", type=int, default=1, help="campaign seed (default 1)")
     p.add_argument("--d-range", type=float, nargs=2, metavar=("A", "B"), default=campaign.D_RANGE,
