@@ -332,7 +332,7 @@ static json_t *estimates_json(const rc_behaviour_t *b, int id_grip)
     json_object_set_new(fl, "holding", json_string(b->holding == 0 ? "a" : "b"));
     const struct { const char *k; float v; } kf[] = {
         { "m1", f->m1 }, { "m2", f->m2 }, { "lc1", f->lc1 }, { "lc2", f->lc2 }, { "I1", f->I1 }, { "I2", f->I2 },
-        { "A", f->hang.A }, { "C", f->hang.C }, { "P", f->P }, { "Q", f->Q },
+        { "l1", f->l1 }, { "l2", f->l2 }, { "A", f->hang.A }, { "C", f->hang.C }, { "P", f->P }, { "Q", f->Q },
         { "shoulder_viscous", b->fric_cv }, { "shoulder_coulomb", b->fric_cc },
     };
     for (size_t i = 0; i < sizeof kf / sizeof kf[0]; i++) json_object_set_new(fl, kf[i].k, json_real(kf[i].v));

@@ -662,9 +662,37 @@ static void mass_from_flight(rc_behaviour_t *b)
     b->mass = M;
 }
 
+/* A take-off from gripper b measured the links' lengths (the accelerometer at the free end against the angles,
+ * rc_acc_hang_t): both frames' models are rebuilt from gripper a's A, C, P, Q and mass with them (the swapped
+ * model's base parameters go with the lengths: M l^2 terms). */
+#define LENGTH_RANGE 0.01f   /* a length this far (relative) from the model's is not believed */
+static void lengths_from_flight(rc_behaviour_t *b)
+{
+    const rc_flight_t *f = &b->flight;
+    if (b->holding != RC_GRIP_B || !f->acc_carry || !f->acc_fitted)
+        return;
+    const rc_model_t *a = &b->model[RC_GRIP_A];
+    const float la = a->l1 + f->acc_dl[1], lb = a->l2 + f->acc_dl[0];   /* frame b: link 1 is link b */
+    if (!(fabsf(la / a->l1 - 1.0f) < LENGTH_RANGE && fabsf(lb / a->l2 - 1.0f) < LENGTH_RANGE))
+        return;
+    rc_ident_est_t e = {0};
+    e.x[0] = a->hang.A;
+    e.x[1] = a->hang.C;
+    e.x[2] = a->P;
+    e.x[3] = a->Q;
+    rc_model_t belief = *a, m, sw;
+    belief.l1 = la;
+    belief.l2 = lb;
+    if (!rc_ident_robot(&e, &belief, &m, &sw))
+        return;
+    b->model[RC_GRIP_A] = m;
+    b->model[RC_GRIP_B] = sw;
+}
+
 static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
 {
     mass_from_flight(b);
+    lengths_from_flight(b);
     b->holding = 1 - b->holding;
     b->air = false;
     b->leaps_done++;

@@ -221,3 +221,19 @@ def test_downloads_get_through_the_realistic_can_loss(sil_bin, tmp_path):
     assert s["all_caught"] and s["leaps_caught"] == 3
     again = [e for _, e in s["events"] if "again after a transport failure" in e]
     assert again, s["events"]
+
+
+def test_a_leap_from_gripper_b_measures_the_link_lengths(sil_bin, tmp_path):
+    """Issue 12: robot.json's link lengths are measured to 0.1-0.2 %; the take-off from gripper b fits the free
+    end's motion (the IMU's accelerometer) against the angles and finds the lengths' errors, and after that leap
+    both frames' models are rebuilt with them. A robot whose links are 0.2 % long and 0.2 % short, two leaps (the
+    second from gripper b): the model flown at the end (gripper a holds again) has the plant's lengths."""
+    belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
+    plant = tmp_path / "plant.json"
+    la, lb = belief["l1"] * 1.002, belief["l2"] * 0.998
+    plant.write_text(json.dumps(dict(belief, l1=la, l2=lb, lc1=belief["lc1"] * 1.002)))
+    p, rep, s = traverse(tmp_path, CATCHING[:3], "--plant", str(plant), "--no-animation")
+    assert p.returncode == 0, p.stdout + p.stderr
+    flown = json.loads((rep / "sil_summary.json").read_text())["firmware_estimates"]["flown"]
+    assert flown["holding"] == "a"
+    assert abs(flown["l1"] / la - 1) < 5e-4 and abs(flown["l2"] / lb - 1) < 5e-4, (flown["l1"], la, flown["l2"], lb)
