@@ -382,7 +382,7 @@ static void apply_com(rc_flight_t *f)
         return;
     }
     if (f->acc_fitted && f->acc_carry) {
-        /* the sensor was the free end, its state at the reference carried from the take-off's fit:
+        /* the sensor was the far end, its state at the reference carried from the take-off's fit:
          * a = c0 - s(ref) + s'(ref) t0, b = v0 - s'(ref) */
         f->x0 = f->acc_c[0] + f->acc_s[0] - f->acc_v[0] * f->acc_t0;
         f->y0 = f->acc_c[1] + f->acc_s[1] - f->acc_v[1] * f->acc_t0;
@@ -405,7 +405,7 @@ static void apply_com(rc_flight_t *f)
  * if it is not positive definite. The solve is split over two ticks (the tick budget): the factor on one, the
  * substitutions on the next. */
 #if defined(__GNUC__)
-#define LDL_INLINE inline __attribute__((always_inline))   /* both fits' copies: the flight's tick budget */
+#define LDL_INLINE inline __attribute__((always_inline))   /* inlined in both fits: the flight's tick budget */
 #else
 #define LDL_INLINE inline
 #endif
@@ -439,6 +439,31 @@ static LDL_INLINE void ldl_solve6(const float a[6][6], float b[6])
     for (int i = 5; i >= 0; i--)
         for (int k = i + 1; k < 6; k++)
             b[i] -= a[k][i] * b[k];
+}
+
+/* Normal equations N (lower triangle by rows), r with a diagonal prior (weights w, means p), solved over two ticks
+ * (the tick budget): on sample n with n % ACC_SOLVE_EVERY == ACC_SOLVE_PHASE formed and factored into L, b; on
+ * the next, solved in b. True on the tick the solution is ready. */
+static LDL_INLINE bool split_solve6(unsigned n, const float N[21], const float r[6], const float w[6], const float p[6],
+                                float L[6][6], float b[6], bool *factored)
+{
+    const unsigned ph = n % ACC_SOLVE_EVERY;
+    if (ph == ACC_SOLVE_PHASE) {
+        int k = 0;
+        for (int i = 0; i < 6; i++) {
+            for (int j = 0; j <= i; j++)
+                L[i][j] = N[k++];
+            L[i][i] += w[i];
+            b[i] = r[i] + w[i] * p[i];
+        }
+        *factored = ldl_factor6(L);
+        return false;
+    }
+    if (ph != ACC_SOLVE_PHASE + 1u || !*factored)
+        return false;
+    ldl_solve6(L, b);
+    *factored = false;
+    return true;
 }
 
 /* One period of the accelerometer: its mean specific force into the world at the period's middle angle (from
@@ -518,23 +543,9 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
     f->acc_n++;
     if (f->acc_n < ACC_MIN_TICKS)
         return;
-    const unsigned ph = f->acc_n % ACC_SOLVE_EVERY;
-    if (ph == ACC_SOLVE_PHASE) {   /* the normal equations with the prior, factored */
-        k = 0;
-        for (int i = 0; i < 6; i++) {
-            for (int j = 0; j <= i; j++)
-                f->accL[i][j] = f->accN[k++];
-            f->accL[i][i] += f->acc_w[i];
-            f->accb[i] = f->accr[i] + f->acc_w[i] * f->acc_p[i];
-        }
-        f->acc_factored = ldl_factor6(f->accL);
+    if (!split_solve6(f->acc_n, f->accN, f->accr, f->acc_w, f->acc_p, f->accL, f->accb, &f->acc_factored))
         return;
-    }
-    if (ph != ACC_SOLVE_PHASE + 1u || !f->acc_factored)
-        return;
-    float *b = f->accb;   /* the next tick: the substitutions, and the fit flies */
-    ldl_solve6(f->accL, b);
-    f->acc_factored = false;
+    const float *b = f->accb;   /* solved: the fit flies */
     if (!(fabsf(b[0] / f->acc_p[0] - 1.0f) < ACC_RANGE && fabsf(b[1] / f->acc_p[1] - 1.0f) < ACC_RANGE))
         return;
     f->u1 = b[0];
@@ -558,11 +569,11 @@ void rc_flight_acc_carry(rc_flight_t *f, const float s[2], const float v[2], con
 }
 
 /* ---- the sensor's own motion in the take-off from gripper b ----
- * Still hanging, the free end's position is kinematic, s(t) - bar = (l1 + dl1) e1 + (l2 + dl2) e12; the specific
+ * Still hanging, the far end's position is kinematic, s(t) - bar = (l1 + dl1) e1 + (l2 + dl2) e12; the specific
  * force integrated twice from a reference gives D(t) = s(t) - s(ref) - s'(ref) tau + g tau^2 / 2, so
  *   D(t) - g tau^2 / 2 - (l1 e1 + l2 e12) = dl1 e1 + dl2 e12 - (s(ref) - bar) - s'(ref) tau:
- * the flight's rows with -dl in place of u, angles only. The lengths (0.2 % off: 16 mm/s at the free end's
- * speed) and the free end's velocity at the reference come out; carried across the release, they are what the
+ * the flight's rows with -dl in place of u, angles only. The lengths (0.2 % off: 16 mm/s at the far end's
+ * speed) and the far end's velocity at the reference come out; carried across the release, they are what the
  * flight's fit needs to read the CoM off its a, b. */
 #define HANG_DL_SD 0.002f   /* the prior's spread of the lengths, relative (robot.json's tolerance) */
 #define HANG_MIN 100u       /* samples before the first solve */
@@ -617,22 +628,8 @@ void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, co
     h->n++;
     if (h->n < HANG_MIN)
         return;
-    const unsigned ph = h->n % ACC_SOLVE_EVERY;
-    if (ph == ACC_SOLVE_PHASE) {
-        k = 0;
-        for (int i = 0; i < 6; i++) {
-            for (int j = 0; j <= i; j++)
-                h->L[i][j] = h->N[k++];
-            h->L[i][i] += h->w[i];
-            h->b[i] = h->r[i] + h->w[i] * h->p[i];
-        }
-        h->factored = ldl_factor6(h->L);
+    if (!split_solve6(h->n, h->N, h->r, h->w, h->p, h->L, h->b, &h->factored))
         return;
-    }
-    if (ph != ACC_SOLVE_PHASE + 1u || !h->factored)
-        return;
-    ldl_solve6(h->L, h->b);
-    h->factored = false;
     if (!(fabsf(h->b[0]) < 5.0f * HANG_DL_SD * h->l1 && fabsf(h->b[1]) < 5.0f * HANG_DL_SD * h->l2))
         return;   /* lengths a percent off: not this robot, or not a clean take-off */
     for (int i = 0; i < 6; i++)

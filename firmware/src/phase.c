@@ -566,7 +566,7 @@ static void flight_acc(rc_behaviour_t *b, const rc_inputs_t *in, float tf)
     rc_flight_acc_sample(&b->flight, &raw, in->phi_a - b->imu_bias, acc, ts, b->holding == RC_GRIP_B, b->period);
 }
 
-/* The take-off from gripper b: the accelerometer (the free end) against the angles, from the take-off's first
+/* The take-off from gripper b: the accelerometer (the far end) against the angles, from the take-off's first
  * sample on (flight.c, rc_acc_hang_t): the sensor's state at the release. */
 static void takeoff_acc(rc_behaviour_t *b, const rc_inputs_t *in)
 {
@@ -632,6 +632,29 @@ static void release(rc_behaviour_t *b, const rc_inputs_t *in)
     enter(b, RC_PHASE_FLIGHT);
 }
 
+/* Both frames' models rebuilt from frame `g`'s hanging A, C, P, Q with a total mass M and link lengths l1, l2 in
+ * that frame (m2 scaled with the mass; the swapped model's base parameters follow from them); false if that is
+ * not a physical robot (the models stay). */
+static bool rebuild_models(rc_behaviour_t *b, int g, float M, float l1, float l2)
+{
+    const rc_model_t *h = &b->model[g];
+    rc_ident_est_t e = {0};
+    e.x[0] = h->hang.A;
+    e.x[1] = h->hang.C;
+    e.x[2] = h->P;
+    e.x[3] = h->Q;
+    rc_model_t belief = *h, m, sw;
+    belief.m2 = h->m2 * M / h->M;
+    belief.M = M;
+    belief.l1 = l1;
+    belief.l2 = l2;
+    if (!rc_ident_robot(&e, &belief, &m, &sw))
+        return false;
+    b->model[g] = m;
+    b->model[1 - g] = sw;
+    return true;
+}
+
 /* The flight's accelerometer measured the CoM's offsets u1 = P/M and u2 = Q/M: the total mass they imply is what
  * no hanging motion shows (the weighed one is up to 0.5 % off), and the swapped model's base parameters follow from
  * the hanging ones and it (docs/control.md): both frames are rebuilt with it. */
@@ -641,28 +664,17 @@ static void mass_from_flight(rc_behaviour_t *b)
     const rc_flight_t *f = &b->flight;
     const rc_model_t *h = &b->model[b->holding];
     if (!f->acc_fitted || f->acc_sensor_tip)
-        return;   /* (at the free end the sensor's u carry the link lengths' errors; the take-off's fit measures
+        return;   /* (at the far end the sensor's u carry the link lengths' errors; the take-off's fit measures
                    * them, acc_dl, but a mass from them is not measured yet) */
     const float uu = f->u1 * f->u1 + f->u2 * f->u2;
     const float M = (h->P * f->u1 + h->Q * f->u2) / uu;   /* least squares of P = M u1, Q = M u2 */
     if (!(uu > 0.0f && fabsf(M / h->M - 1.0f) < MASS_RANGE))
         return;
-    rc_ident_est_t e = {0};
-    e.x[0] = h->hang.A;
-    e.x[1] = h->hang.C;
-    e.x[2] = h->P;
-    e.x[3] = h->Q;
-    rc_model_t belief = *h, m, sw;
-    belief.m2 = h->m2 * M / h->M;
-    belief.M = M;
-    if (!rc_ident_robot(&e, &belief, &m, &sw))
-        return;
-    b->model[b->holding] = m;
-    b->model[1 - b->holding] = sw;
-    b->mass = M;
+    if (rebuild_models(b, b->holding, M, h->l1, h->l2))
+        b->mass = M;
 }
 
-/* A take-off from gripper b measured the links' lengths (the accelerometer at the free end against the angles,
+/* A take-off from gripper b measured the links' lengths (the accelerometer at the far end against the angles,
  * rc_acc_hang_t): both frames' models are rebuilt from gripper a's A, C, P, Q and mass with them (the swapped
  * model's base parameters go with the lengths: M l^2 terms). */
 #define LENGTH_RANGE 0.01f   /* a length this far (relative) from the model's is not believed */
@@ -675,18 +687,7 @@ static void lengths_from_flight(rc_behaviour_t *b)
     const float la = a->l1 + f->acc_dl[1], lb = a->l2 + f->acc_dl[0];   /* frame b: link 1 is link b */
     if (!(fabsf(la / a->l1 - 1.0f) < LENGTH_RANGE && fabsf(lb / a->l2 - 1.0f) < LENGTH_RANGE))
         return;
-    rc_ident_est_t e = {0};
-    e.x[0] = a->hang.A;
-    e.x[1] = a->hang.C;
-    e.x[2] = a->P;
-    e.x[3] = a->Q;
-    rc_model_t belief = *a, m, sw;
-    belief.l1 = la;
-    belief.l2 = lb;
-    if (!rc_ident_robot(&e, &belief, &m, &sw))
-        return;
-    b->model[RC_GRIP_A] = m;
-    b->model[RC_GRIP_B] = sw;
+    (void)rebuild_models(b, RC_GRIP_A, a->M, la, lb);
 }
 
 static void caught(rc_behaviour_t *b, const rc_inputs_t *in)

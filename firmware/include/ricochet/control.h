@@ -234,7 +234,7 @@ typedef struct {
     unsigned acc_n;
     float acc_var;            /* m^2: a row's error variance (the prior's weight) */
     /* the sensor's own state at the reference, carried across the release from the take-off (rc_acc_hang_t):
-     * with gripper b holding the sensor is the free end and moves at the reference; known, the fit's a, b give
+     * with gripper b holding the sensor is the far end and moves at the reference; known, the fit's a, b give
      * the CoM and its velocity as they do for gripper a */
     bool acc_carry;
     float acc_s[2], acc_v[2]; /* m, m/s: the sensor's position relative to the bar and velocity at the reference */
@@ -242,7 +242,7 @@ typedef struct {
 } rc_flight_t;
 
 /* ---- the sensor's own motion in the take-off from gripper b (flight.c, rc_acc_hang_*) ----
- * Hanging from gripper b the IMU at gripper a is the free end, s(t) = bar + l1 e1 + l2 e12: its specific force
+ * Hanging from gripper b the IMU at gripper a is the far end, s(t) = bar + l1 e1 + l2 e12: its specific force
  * integrated twice from a reference sample against the angles gives the lengths' errors dl1, dl2 and the sensor's
  * velocity at the reference, angles only (no rates). Least squares on the same rows as the flight's fit. */
 typedef struct {
