@@ -22,6 +22,9 @@ typedef struct {
     bool have_launch;
     double launch_com_err[2], launch_vel_err[2], com_scale;
     double rot_err[3];
+    /* the take-off's start energy: the plan's e_pump and the firmware's target for the robot it flies (J) */
+    bool have_start;
+    double e_plan, e_start;
     double pred_miss, pred_T;   /* the flight's predicted miss (m) and catch time (s after release) */   /* the flight's rotation: b' = c5/c2, g' = c4/c2, h = H/(c1 c2), belief / plant - 1 */
     int phase_end, fault_end;
     double settle_s, e_catch, e_settle_max;   /* peak energy in the first / the last second after the catch */

@@ -219,6 +219,12 @@ static json_t *leap_json(const sil_leap_t *lp)
     for (int i = 0; i < 4; i++) json_array_append_new(re, num_or_null(lp->release_err[i]));
     json_object_set_new(o, "release_err", re);
     json_object_set_new(o, "correction", num_or_null(lp->correction));
+    if (lp->have_start) {
+        json_t *se = json_object();
+        json_object_set_new(se, "plan_J", json_real(lp->e_plan));
+        json_object_set_new(se, "flown_J", json_real(lp->e_start));
+        json_object_set_new(o, "start_energy", se);
+    }
     if (lp->have_launch) {
         json_t *la = json_object();
         json_object_set_new(la, "com_err_mm", json_pack("[f, f]", lp->launch_com_err[0] * 1e3, lp->launch_com_err[1] * 1e3));
@@ -543,6 +549,12 @@ int main(int argc, char **argv)
         last_armed = fw.tel.armed_plan_id;
         rc_hal_write(&out);
         bool released = plant.released[0] || plant.released[1];
+        if (released && sil_leaps_current(&leaps) && !sil_leaps_current(&leaps)->ended) {
+            sil_leap_t *rl = sil_leaps_current(&leaps);
+            rl->have_start = true;
+            rl->e_plan = fw.beh.leap.e_pump;
+            rl->e_start = fw.beh.e_start;
+        }
 
         sil_catch_t ev = { 0 };
         for (int s = 0; s < o.substeps; s++) {

@@ -1,7 +1,8 @@
 /* phase.c: the phase state machine (phase.h, transition table in docs/phases.md).
  *
  * HANG/SWING: damped swing on the natural constraint theta2 = k theta1 + b (PFL); an armed plan -> PUMP.
- * PUMP: energy pumping to the plan's e_pump under a hard cap; at the first back extreme at the energy -> TAKEOFF.
+ * PUMP: energy pumping to the take-off's start energy (the plan's e_pump, then the robot flown's: rc_to_start_t)
+ *       under a hard cap; at the first back extreme at the energy -> TAKEOFF.
  * TAKEOFF: the plan's take-off constraint theta2 = phi(theta1); release when theta1 crosses theta10 rising.
  * FLIGHT: the plan's theta2(t) plus the in-flight correction; close the open gripper near the bar -> CATCH.
  * CATCH: on_bar -> swap the links' roles, SWING (impact absorbed by the damped swing); past the window -> FAULT.
@@ -35,6 +36,10 @@
 #define ID_SIGMAS 3.0f       /* ... and this many of its standard errors */
 #define ID_APPLY_MIN 0.005f  /* a base parameter this far (relative) from the belief ... (1 %: model class 184/200; 0.5 %: 196/200) */
 #define ID_WAIT_MAX 8.0f     /* s of pumping the first leap waits at most for an identification that says so */
+#define TO_START_N 256u      /* steps of the take-off start's pass over its range (takeoff.c; 0.1 % of release rate) */
+#define TO_START_STEPS 2u    /* ... per tick (the budget): the pass takes 128 ticks */
+#define TO_START_BELOW 0.5f  /* rad: its range reaches this far below the plan's table */
+#define TO_START_RANGE 0.1f  /* a start energy this far (relative) from the plan's is not believed */
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 
 static const float TAU_MAX = (float)RC_ROBOT_TAU_MAX;
@@ -398,14 +403,15 @@ static float est_off(const rc_behaviour_t *b)
 }
 
 /* Each ID_EVERY of pumping: solve the identification; a trusted estimate becomes the robot the firmware flies. */
-static void identify(rc_behaviour_t *b)
+/* (true: it solved in this tick) */
+static bool identify(rc_behaviour_t *b)
 {
     if (b->t - b->t_id < ID_EVERY)
-        return;
+        return false;
     b->t_id = b->t;
     rc_ident_solve(&b->ident, &b->id_est);
     if (!b->id_est.ok)
-        return;
+        return true;
     b->fric_cv = b->id_est.x[4] > 0.0f ? b->id_est.x[4] : 0.0f;
     b->fric_cc = b->id_est.x[5] > 0.0f ? b->id_est.x[5] : 0.0f;
     /* the model only when the swing refutes the belief: a base parameter both ID_APPLY_MIN and ID_SIGMAS standard
@@ -420,7 +426,7 @@ static void identify(rc_behaviour_t *b)
      * 3-6 s after a catch, gives fewer rows than the estimate needs, and flying them did not help the traverse
      * (docs/robustness.md); they are reported */
     if (b->leaps_done > 0)
-        return;
+        return true;
     /* how well the model flown is known (the flight's CoM scale weighs by it): a belief the estimate confirmed
      * is off by up to their distance */
     b->model_var = (off * off + b->id_est.se_rel * b->id_est.se_rel);
@@ -434,8 +440,9 @@ static void identify(rc_behaviour_t *b)
             b->id_applied = false;
             b->bar_ok = false;
             b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+            b->to_start_due = true;
         }
-        return;
+        return true;
     }
     b->model[b->holding] = m;
     b->model[1 - b->holding] = sw;
@@ -443,6 +450,8 @@ static void identify(rc_behaviour_t *b)
     b->model_var = b->id_est.se_rel * b->id_est.se_rel;
     b->bar_ok = false; /* a new model: a new barrier */
     b->energy = rc_model_energy(&b->model[b->holding], &b->js);
+    b->to_start_due = true; /* and a new start for the take-off */
+    return true;
 }
 
 /* The first leap from rest waits for the identification only when it has something to say: its latest estimate,
@@ -583,6 +592,51 @@ static void takeoff_acc(rc_behaviour_t *b, const rc_inputs_t *in)
     rc_acc_hang_sample(&b->acc_hang, &raw, phi, acc, b->period);
 }
 
+/* The pump's target: the energy the take-off starts from, and the cap a margin above it for the swing's own energy
+ * wobble, below going over the bar. */
+static void set_start_energy(rc_behaviour_t *b, float e)
+{
+    b->e_start = e;
+    b->e_cap = e + (0.1f * e > 1.0f ? 0.1f * e : 1.0f);
+    if (b->e_cap > E_CAP_TOP * b->leap_barrier)
+        b->e_cap = E_CAP_TOP * b->leap_barrier;
+}
+
+/* The plan's release rate is what its robot reaches at theta10 from the back extreme at e_pump; the robot flown
+ * (its identified model) reaches it from another start (takeoff.c, rc_to_start_t): the pass runs over the pump's
+ * ticks and its start's energy becomes the pump's target. A pass that fails, or a start implausibly far from the
+ * plan's, leaves the target where it was. */
+static void start_energy_tick(rc_behaviour_t *b)
+{
+    const rc_dyn_t *d = &b->model[b->holding].hang;
+    if (b->to_start_due) {
+        b->to_start_due = false;
+        rc_to_start_begin(&b->to_start, d, &b->to_tab, b->leap.theta10, b->leap.dtheta10,
+                          b->leap.theta1_to - TO_START_BELOW, TO_START_N);
+        return;
+    }
+    const rc_to_start_state_t st = rc_to_start_step(&b->to_start, d, &b->to_tab, TO_START_STEPS);
+    if (st == RC_TO_START_FAILED)
+        b->to_start_known = true;   /* (the target stays) */
+    if (st != RC_TO_START_FOUND)
+        return;
+    b->to_start.state = RC_TO_START_IDLE;
+    b->to_start_known = true;
+    float phi, dphi, ddphi;
+    rc_table_eval(&b->to_tab, b->to_start.th_start, &phi, &dphi, &ddphi);
+    const float e = rc_model_potential(&b->model[b->holding], b->to_start.th_start, phi);
+    if (fabsf(e / b->leap.e_pump - 1.0f) < TO_START_RANGE && e <= E_CAP_FRAC * b->leap_barrier)
+        set_start_energy(b, e);
+}
+
+/* The leap's first pass (about 0.13 s) is waited for, so that the take-off starts from the robot's own start; a
+ * pass for a newer model is not (each identification solve begins one, and a swing whose period is a whole number of
+ * solves would meet its back extreme inside the pass every time): its predecessor's start stands until it ends. */
+static bool start_energy_known(const rc_behaviour_t *b)
+{
+    return b->to_start_known;
+}
+
 static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
 {
     b->leap = *plan;
@@ -595,10 +649,10 @@ static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
     rc_pump_reset(&b->pump, b->energy);
     if (b->t - b->t_id >= ID_EVERY)
         b->t_id = b->t - 0.5f * ID_EVERY;   /* not in the arming tick (the tick budget): half a second on */
-    /* the cap: a margin above the target for the swing's own energy wobble, below going over the bar */
-    b->e_cap = plan->e_pump + (0.1f * plan->e_pump > 1.0f ? 0.1f * plan->e_pump : 1.0f);
-    if (b->e_cap > E_CAP_TOP * barrier)
-        b->e_cap = E_CAP_TOP * barrier;
+    b->leap_barrier = barrier;
+    set_start_energy(b, plan->e_pump);
+    b->to_start_due = true;   /* the pass for the robot flown begins on the next tick */
+    b->to_start_known = false;
     enter(b, RC_PHASE_PUMP);
 }
 
@@ -777,7 +831,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
                 break;
             }
             start_leap(b, plan, b->checked_barrier);
-            tau = swing_torque(b, b->leap.e_pump, b->e_cap);
+            tau = swing_torque(b, b->e_start, b->e_cap);
             break;
         } else {
             b->checked_id = 0u;
@@ -793,10 +847,11 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             tau = swing_torque(b, 0.0f, b->e_top);
             break;
         }
-        identify(b);
-        tau = swing_torque(b, b->leap.e_pump, b->e_cap);
+        if (!identify(b))
+            start_energy_tick(b);   /* (not in a solve's tick: the budget) */
+        tau = swing_torque(b, b->e_start, b->e_cap);
         grip_free = jaw_test(b, in, free_grip);
-        if (b->pump.back_extreme && b->pump.at_target && ident_allows(b)) {
+        if (b->pump.back_extreme && b->pump.at_target && ident_allows(b) && start_energy_known(b)) {
             float phi, dphi, ddphi;
             rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
             start_blend(b, phi, dphi, BLEND_TB);
@@ -824,7 +879,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);
             rc_pump_reset(&b->pump, b->energy);
             enter(b, RC_PHASE_PUMP);
-            tau = swing_torque(b, b->leap.e_pump, b->e_cap);
+            tau = swing_torque(b, b->e_start, b->e_cap);
             break;
         }
         tau = takeoff_torque(b);

@@ -3,6 +3,7 @@
  * with exact first derivatives (the feed-forward) and a usable second derivative. */
 #include <math.h>
 #include "ricochet/control.h"
+#include "ricochet/fmath.h"
 
 void rc_table_eval(const rc_table_t *t, float x, float *y, float *dy, float *ddy)
 {
@@ -30,4 +31,66 @@ void rc_table_eval(const rc_table_t *t, float x, float *y, float *dy, float *ddy
          (s3 - s2) * m1;
     *dy = ((6.0f * s2 - 6.0f * s) * (y0 - y1) + (3.0f * s2 - 4.0f * s + 1.0f) * m0 + (3.0f * s2 - 2.0f * s) * m1) / h;
     *ddy = ((12.0f * s - 6.0f) * (y0 - y1) + (6.0f * s - 4.0f) * m0 + (6.0f * s - 2.0f) * m1) / (h * h);
+}
+
+/* a = d11 + d12 phi', b = d12 phi'' - B sin(phi) phi' (2 + phi'), c = g (W4 sin theta1 + W5 sin(theta1 + phi)):
+ * row 1 of the hanging dynamics (model.h) with theta2 = phi(theta1). r = 2 b / a, f = -c / a; false where the
+ * constrained inertia a is not clearly positive (the planner keeps it regular; a robot off the plan may not). */
+static bool to_start_terms(const rc_dyn_t *d, const rc_table_t *tab, float th, float *r, float *f)
+{
+    float phi, dphi, ddphi, s2, c2, s1, c1, s12, c12;
+    rc_table_eval(tab, th, &phi, &dphi, &ddphi);
+    rc_sincosf(phi, &s2, &c2);
+    rc_sincosf(th, &s1, &c1);
+    rc_sincosf(th + phi, &s12, &c12);
+    const float d11 = d->A + 2.0f * d->B * c2, d12 = d->C + d->B * c2;
+    const float a = d11 + d12 * dphi;
+    if (!(a > 0.05f * d11))
+        return false;
+    const float bb = d12 * ddphi - d->B * s2 * dphi * (2.0f + dphi);
+    *r = 2.0f * bb / a;
+    *f = -d->g * (d->W4 * s1 + d->W5 * s12) / a;
+    return true;
+}
+
+void rc_to_start_begin(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, float th10, float dth10,
+                       float th_lo, unsigned n)
+{
+    s->th = th10;
+    s->lo = th_lo;
+    s->h = n > 0u && th10 > th_lo ? (th10 - th_lo) / (float)n : 0.0f;
+    s->R = 0.0f;
+    s->I = 0.0f;
+    s->z_rel = 0.5f * dth10 * dth10;
+    s->th_start = th10;
+    s->state = s->h > 0.0f && dth10 > 0.0f && to_start_terms(d, tab, th10, &s->r, &s->f) ? RC_TO_START_RUNNING
+                                                                                         : RC_TO_START_FAILED;
+}
+
+rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, unsigned steps)
+{
+    for (unsigned k = 0u; k < steps && s->state == RC_TO_START_RUNNING; k++) {
+        const float th = s->th - s->h;
+        float r, f;
+        if (!to_start_terms(d, tab, th, &r, &f)) {
+            s->state = RC_TO_START_FAILED;
+            break;
+        }
+        const float R = s->R + 0.5f * s->h * (s->r + r);   /* trapezoids */
+        f *= rc_expf(-R);
+        const float I = s->I + 0.5f * s->h * (s->f + f);
+        if (I >= s->z_rel && s->I < s->z_rel) {   /* the start: between th and this step, linearly */
+            s->th_start = s->th - s->h * (s->z_rel - s->I) / (I - s->I);
+            s->state = RC_TO_START_FOUND;
+            break;
+        }
+        s->th = th;
+        s->R = R;
+        s->I = I;
+        s->r = r;
+        s->f = f;
+        if (th <= s->lo)
+            s->state = RC_TO_START_FAILED;
+    }
+    return s->state;
 }

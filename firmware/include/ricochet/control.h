@@ -17,6 +17,29 @@ typedef struct {
 
 void rc_table_eval(const rc_table_t *t, float x, float *y, float *dy, float *ddy);
 
+/* ---- the take-off's start for the robot a model describes (takeoff.c) ----
+ * On theta2 = phi(theta1) the hanging swing has one degree of freedom, a theta1'' + b theta1'^2 + c = 0 (a, b, c
+ * functions of theta1 through phi, phi', phi'' and the model), so z = theta1'^2 / 2 obeys the linear
+ * dz/dtheta1 = -(2 b / a) z - c / a. From rest at theta_s it reaches the release angle theta10 with
+ *     z(theta10) = int_{theta_s}^{theta10} (-c / a) W ds,   W(s) = exp(-int_s^{theta10} 2 b / a),
+ * so one pass backwards from theta10 gives the release rate of every start: the start at which this robot
+ * releases at the plan's theta10' is where the integral reaches the plan's z. Spread over ticks (the budget). */
+typedef enum { RC_TO_START_IDLE, RC_TO_START_RUNNING, RC_TO_START_FOUND, RC_TO_START_FAILED } rc_to_start_state_t;
+typedef struct {
+    float th, lo, h;          /* the pass's present angle, its lowest, its step (> 0, taken downwards) */
+    float R, I;               /* int_th^th10 2b/a, int_th^th10 (-c/a) W */
+    float r, f;               /* 2b/a and (-c/a) W at th */
+    float z_rel;              /* the plan's theta10'^2 / 2 */
+    float th_start;           /* the answer (FOUND) */
+    rc_to_start_state_t state;
+} rc_to_start_t;
+/* A pass from the release (theta10, dtheta10 > 0) down to th_lo in n steps, on the hanging dynamics d along the
+ * take-off table (one evaluation here, the steps in rc_to_start_step with the same d and tab). */
+void rc_to_start_begin(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, float th10, float dth10,
+                       float th_lo, unsigned n);
+/* At most `steps` steps of the pass; returns the state. */
+rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, unsigned steps);
+
 /* ---- partial feedback linearisation on y = theta2 - phi(theta1) - off(t) ---- */
 typedef struct {
     float phi, dphi, ddphi;   /* constraint phi(theta1) and its first two derivatives in theta1 */

@@ -65,6 +65,11 @@ typedef struct {
     float k, b;               /* swing constraint theta2 = k theta1 + b in use */
     float e_top;              /* J: the energy of standing on the bar: an unregulated swing goes over it */
     float e_cap;              /* J: hard cap of the pump in use */
+    float e_start;            /* J: the pump's target, the energy the take-off starts from (the robot flown's) */
+    float leap_barrier;       /* J: the over-the-bar energy of the leap's swing constraint */
+    rc_to_start_t to_start;   /* the pass that finds e_start for the model flown (takeoff.c) */
+    bool to_start_due;        /* a pass is to begin (a new leap or a new model) */
+    bool to_start_known;      /* a pass has ended since the leap began (e_start is the robot flown's or stays) */
     float t;                  /* time of this tick (the port's clock) */
     float t_phase;            /* when the present phase began */
     float blend_y0, blend_dy0, blend_t0, blend_tb; /* C1 handover offset on the swing constraint */
