@@ -401,17 +401,17 @@ static void apply_com(rc_flight_t *f)
     f->vy0 = f->u1 * s1 * r->dth1 + f->u2 * s12 * w12;
 }
 
-/* L D L^T of the 6 x 6 symmetric positive definite a (lower triangle used), in place, without square roots; false
- * if it is not positive definite. The solve is split over two ticks (the tick budget): the factor on one, the
- * substitutions on the next. */
+/* L D L^T of the n x n (n <= RC_FIT_MAX) symmetric positive definite a (lower triangle used), in place, without
+ * square roots; false if it is not positive definite. The solve is split over two ticks (the tick budget): the
+ * factor on one, the substitutions on the next. Inlined with the fits' constant n. */
 #if defined(__GNUC__)
 #define LDL_INLINE inline __attribute__((always_inline))   /* inlined in both fits: the flight's tick budget */
 #else
 #define LDL_INLINE inline
 #endif
-static LDL_INLINE bool ldl_factor6(float a[6][6])
+static LDL_INLINE bool ldl_factor(float a[][RC_FIT_MAX], int n)
 {
-    for (int j = 0; j < 6; j++) {
+    for (int j = 0; j < n; j++) {
         float d = a[j][j];
         for (int k = 0; k < j; k++)
             d -= a[j][k] * a[j][k] * a[k][k];
@@ -419,7 +419,7 @@ static LDL_INLINE bool ldl_factor6(float a[6][6])
             return false;
         a[j][j] = d;
         const float inv = 1.0f / d;
-        for (int i = j + 1; i < 6; i++) {
+        for (int i = j + 1; i < n; i++) {
             float v = a[i][j];
             for (int k = 0; k < j; k++)
                 v -= a[i][k] * a[j][k] * a[k][k];
@@ -429,39 +429,39 @@ static LDL_INLINE bool ldl_factor6(float a[6][6])
     return true;
 }
 
-static LDL_INLINE void ldl_solve6(const float a[6][6], float b[6])
+static LDL_INLINE void ldl_solve(const float a[][RC_FIT_MAX], float b[], int n)
 {
-    for (int i = 0; i < 6; i++)
+    for (int i = 0; i < n; i++)
         for (int k = 0; k < i; k++)
             b[i] -= a[i][k] * b[k];
-    for (int i = 0; i < 6; i++)
+    for (int i = 0; i < n; i++)
         b[i] /= a[i][i];
-    for (int i = 5; i >= 0; i--)
-        for (int k = i + 1; k < 6; k++)
+    for (int i = n - 1; i >= 0; i--)
+        for (int k = i + 1; k < n; k++)
             b[i] -= a[k][i] * b[k];
 }
 
-/* Normal equations N (lower triangle by rows), r with a diagonal prior (weights w, means p), solved over two ticks
- * (the tick budget): on sample n with n % ACC_SOLVE_EVERY == ACC_SOLVE_PHASE formed and factored into L, b; on
- * the next, solved in b. True on the tick the solution is ready. */
-static LDL_INLINE bool split_solve6(unsigned n, const float N[21], const float r[6], const float w[6], const float p[6],
-                                float L[6][6], float b[6], bool *factored)
+/* Normal equations N (lower triangle by rows) of n unknowns, r, with a diagonal prior (weights w, means p), solved
+ * over two ticks (the tick budget): on sample ns with ns % ACC_SOLVE_EVERY == ACC_SOLVE_PHASE formed and factored
+ * into L, b; on the next, solved in b. True on the tick the solution is ready. */
+static LDL_INLINE bool split_solve(unsigned ns, int n, const float *N, const float *r, const float *w,
+                                   const float *p, float L[][RC_FIT_MAX], float *b, bool *factored)
 {
-    const unsigned ph = n % ACC_SOLVE_EVERY;
+    const unsigned ph = ns % ACC_SOLVE_EVERY;
     if (ph == ACC_SOLVE_PHASE) {
         int k = 0;
-        for (int i = 0; i < 6; i++) {
+        for (int i = 0; i < n; i++) {
             for (int j = 0; j <= i; j++)
                 L[i][j] = N[k++];
             L[i][i] += w[i];
             b[i] = r[i] + w[i] * p[i];
         }
-        *factored = ldl_factor6(L);
+        *factored = ldl_factor(L, n);
         return false;
     }
     if (ph != ACC_SOLVE_PHASE + 1u || !*factored)
         return false;
-    ldl_solve6(L, b);
+    ldl_solve(L, b, n);
     *factored = false;
     return true;
 }
@@ -543,7 +543,7 @@ void rc_flight_acc_sample(rc_flight_t *f, const rc_joint_t *raw, float phi_a, co
     f->acc_n++;
     if (f->acc_n < ACC_MIN_TICKS)
         return;
-    if (!split_solve6(f->acc_n, f->accN, f->accr, f->acc_w, f->acc_p, f->accL, f->accb, &f->acc_factored))
+    if (!split_solve(f->acc_n, 6, f->accN, f->accr, f->acc_w, f->acc_p, f->accL, f->accb, &f->acc_factored))
         return;
     const float *b = f->accb;   /* solved: the fit flies */
     if (!(fabsf(b[0] / f->acc_p[0] - 1.0f) < ACC_RANGE && fabsf(b[1] / f->acc_p[1] - 1.0f) < ACC_RANGE))
@@ -577,7 +577,10 @@ void rc_flight_acc_carry(rc_flight_t *f, const float s[2], const float v[2], con
  * flight's fit needs to read the CoM off its a, b. */
 #define HANG_DL_SD 0.002f   /* the prior's spread of the lengths, relative (robot.json's tolerance) */
 #define HANG_MIN 100u       /* samples before the first solve */
-void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *raw, float phi_a)
+#define HANG_GAIN_SD 5e-4f  /* the prior's spread of the calibration's gain error along link a: the first bar's
+                             * calibration's is 0.048 % (SD over the 50 realistic traverses); a prior twice as wide
+                             * followed the noise more (7/7 on 46 of those 50 where this gave 48 and 45) */
+void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *raw, float phi_a, float c)
 {
     float s1, c1, s12, c12;
     rc_sincosf(raw->th1, &s1, &c1);
@@ -586,19 +589,23 @@ void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *
     h->l1 = m->l1;
     h->l2 = m->l2;
     h->g = m->g;
+    h->c = c;
     h->p[0] = 0.0f;
     h->p[1] = 0.0f;
     h->p[2] = -(m->l1 * s1 + m->l2 * s12);
     h->p[3] = m->l1 * c1 + m->l2 * c12;
     h->p[4] = -(m->l1 * c1 * raw->dth1 + m->l2 * c12 * w12);
     h->p[5] = -(m->l1 * s1 * raw->dth1 + m->l2 * s12 * w12);
-    for (int i = 0; i < 6; i++) {
-        const float sd = i == 0 ? HANG_DL_SD * m->l1 : (i == 1 ? HANG_DL_SD * m->l2 : ACC_AB_SD);
+    h->p[6] = 0.0f;
+    for (int i = 0; i < 7; i++) {
+        const float sd = i == 0 ? HANG_DL_SD * m->l1
+                                : (i == 1 ? HANG_DL_SD * m->l2 : (i < 6 ? ACC_AB_SD : HANG_GAIN_SD));
         h->w[i] = (ACC_ROW_SD * ACC_ROW_SD) / (sd * sd);
         h->r[i] = 0.0f;
     }
-    for (int i = 0; i < 21; i++) h->N[i] = 0.0f;
-    h->F[0] = h->F[1] = h->D[0] = h->D[1] = 0.0f;
+    for (int i = 0; i < 28; i++) h->N[i] = 0.0f;
+    for (int i = 0; i < 2; i++)
+        h->F[i] = h->D[i] = h->Fe[i] = h->De[i] = 0.0f;
     h->t = 0.0f;
     h->phi = phi_a;
     h->n = 0u;
@@ -611,16 +618,30 @@ void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, co
 {
     if (!h->on)
         return;
+    {   /* the reading along link a less its centroid, into the world at the period's middle angle, integrated as
+         * the whole reading is (integrate_acc): the gain error's regressor */
+        const float mid = h->phi + 0.5f * rc_wrap_pi(phi_a - h->phi);
+        float sp, cp;
+        rc_sincosf(mid, &sp, &cp);
+        const float e = acc[0] - h->c, w[2] = {e * sp, -e * cp};
+        for (int i = 0; i < 2; i++) {
+            const float Fn = h->Fe[i] + w[i] * dt;
+            h->De[i] += 0.5f * (h->Fe[i] + Fn) * dt;
+            h->Fe[i] = Fn;
+        }
+    }
     integrate_acc(&h->phi, phi_a, acc, dt, h->F, h->D, &h->t);
     float s1, c1, s12, c12;
     rc_sincosf(raw->th1, &s1, &c1);
     rc_sincosf(raw->th1 + raw->th2, &s12, &c12);
     const float tau = h->t;
-    const float rx[6] = {-s1, -s12, 1.0f, 0.0f, tau, 0.0f}, ry[6] = {c1, c12, 0.0f, 1.0f, 0.0f, tau};
+    /* true D = D + eps De: with the unknown -eps, the regressor is De */
+    const float rx[7] = {-s1, -s12, 1.0f, 0.0f, tau, 0.0f, h->De[0]};
+    const float ry[7] = {c1, c12, 0.0f, 1.0f, 0.0f, tau, h->De[1]};
     const float yx = h->D[0] - (h->l1 * s1 + h->l2 * s12);
     const float yy = h->D[1] - 0.5f * h->g * tau * tau + (h->l1 * c1 + h->l2 * c12);
     int k = 0;
-    for (int i = 0; i < 6; i++) {
+    for (int i = 0; i < 7; i++) {
         for (int j = 0; j <= i; j++)
             h->N[k++] += rx[i] * rx[j] + ry[i] * ry[j];
         h->r[i] += rx[i] * yx + ry[i] * yy;
@@ -628,11 +649,12 @@ void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, co
     h->n++;
     if (h->n < HANG_MIN)
         return;
-    if (!split_solve6(h->n, h->N, h->r, h->w, h->p, h->L, h->b, &h->factored))
+    if (!split_solve(h->n, 7, h->N, h->r, h->w, h->p, h->L, h->b, &h->factored))
         return;
-    if (!(fabsf(h->b[0]) < 5.0f * HANG_DL_SD * h->l1 && fabsf(h->b[1]) < 5.0f * HANG_DL_SD * h->l2))
-        return;   /* lengths a percent off: not this robot, or not a clean take-off */
-    for (int i = 0; i < 6; i++)
+    if (!(fabsf(h->b[0]) < 5.0f * HANG_DL_SD * h->l1 && fabsf(h->b[1]) < 5.0f * HANG_DL_SD * h->l2
+          && fabsf(h->b[6]) < 5.0f * HANG_GAIN_SD))
+        return;   /* lengths a percent off, or a calibration half a percent: not this robot, or not a clean take-off */
+    for (int i = 0; i < 7; i++)
         h->x[i] = h->b[i];
     h->solved = true;
 }
@@ -641,14 +663,23 @@ bool rc_acc_hang_state(const rc_acc_hang_t *h, float s[2], float v[2], float dl[
 {
     if (!h->on || !h->solved)
         return false;
-    const float tau = h->t;
-    /* s(t) = s(ref) + s'(ref) tau + D - g tau^2 / 2, s'(t) = s'(ref) + F - g tau (relative to the bar) */
-    s[0] = -h->x[2] - h->x[4] * tau + h->D[0];
-    s[1] = -h->x[3] - h->x[5] * tau + h->D[1] - 0.5f * h->g * tau * tau;
-    v[0] = -h->x[4] + h->F[0];
-    v[1] = -h->x[5] + h->F[1] - h->g * tau;
+    const float tau = h->t, e = -h->x[6];
+    /* s(t) = s(ref) + s'(ref) tau + D - g tau^2 / 2, s'(t) = s'(ref) + F - g tau (relative to the bar), D and F
+     * with the calibration's error taken out */
+    s[0] = -h->x[2] - h->x[4] * tau + h->D[0] + e * h->De[0];
+    s[1] = -h->x[3] - h->x[5] * tau + h->D[1] + e * h->De[1] - 0.5f * h->g * tau * tau;
+    v[0] = -h->x[4] + h->F[0] + e * h->Fe[0];
+    v[1] = -h->x[5] + h->F[1] + e * h->Fe[1] - h->g * tau;
     dl[0] = -h->x[0];
     dl[1] = -h->x[1];
+    return true;
+}
+
+bool rc_acc_hang_gain_err(const rc_acc_hang_t *h, float *eps)
+{
+    if (!h->on || !h->solved)
+        return false;
+    *eps = -h->x[6];
     return true;
 }
 

@@ -539,6 +539,8 @@ static void acc_cal_sample(rc_behaviour_t *b, const rc_inputs_t *in)
  * swing enough keeps gain 1. */
 static void acc_cal_solve(rc_behaviour_t *b)
 {
+    if (b->acc_refined)
+        return;   /* a take-off from gripper b measured it better (flight_acc) */
     b->acc_cal = false;
     if (b->acc_n < ACC_CAL_N)
         return;
@@ -551,6 +553,7 @@ static void acc_cal_solve(rc_behaviour_t *b)
             return;
         b->acc_gain[i] = k;
         b->acc_off[i] = (b->acc_y0[i] + my) - k * (b->acc_x0[i] + mx);
+        b->acc_c[i] = b->acc_x0[i] + mx;   /* where the line is best known: its errors turn about it */
     }
     b->acc_cal = true;
 }
@@ -561,9 +564,19 @@ static void flight_acc(rc_behaviour_t *b, const rc_inputs_t *in, float tf)
     if (!b->acc_cal || !in->acc_ok)
         return;
     const rc_joint_t raw = raw_joint(b, in);
+    const float ts = tf - b->age;
+    if (b->holding == RC_GRIP_B && ts > 0.0f && b->acc_hang.on) {
+        /* the take-off's last sample is in: its measure of the calibration's errors is the calibration now */
+        float eps;
+        if (rc_acc_hang_gain_err(&b->acc_hang, &eps)) {
+            b->acc_gain[0] /= 1.0f + eps;
+            b->acc_off[0] += b->acc_gain[0] * eps * b->acc_c[0];
+            b->acc_refined = true;
+        }
+        b->acc_hang.on = false;
+    }
     const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],
                           (in->acc_a[1] - b->acc_off[1]) / b->acc_gain[1]};
-    const float ts = tf - b->age;
     if (b->holding == RC_GRIP_B && ts <= 0.0f && b->acc_hang.on) {
         /* a sample still taken on the bar: the take-off's fit follows the sensor to it, the flight's reference */
         if (b->air)   /* (the release tick's own sample the take-off has taken already) */
@@ -584,7 +597,7 @@ static void takeoff_acc(rc_behaviour_t *b, const rc_inputs_t *in)
     const rc_joint_t raw = raw_joint(b, in);
     const float phi = in->phi_a - b->imu_bias;
     if (!b->acc_hang.on) {
-        rc_acc_hang_start(&b->acc_hang, &b->model[RC_GRIP_B], &raw, phi);
+        rc_acc_hang_start(&b->acc_hang, &b->model[RC_GRIP_B], &raw, phi, b->acc_c[0]);
         return;
     }
     const float acc[2] = {(in->acc_a[0] - b->acc_off[0]) / b->acc_gain[0],

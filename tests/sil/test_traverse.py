@@ -154,6 +154,29 @@ def test_the_host_plans_again_for_the_robot_the_firmware_identified(sil_bin, tmp
     assert leap2["plan_id"] == 0x7A001002 and leap2["t_release"] is not None, leap2
 
 
+def test_a_refused_plan_is_made_again_below_the_barrier_and_flown(sil_bin, tmp_path):
+    """A robot whose link a has its CoM 5 % further out than robot.json says (lc1 0.526 m) with the IMU's noise
+    (the identification on bar 0 is not trusted after the first leap's short pump): the first flight's
+    accelerometer reads the CoM's offset P/M and, with robot.json's P, implies a total mass about 1.2 % low, so the
+    firmware's model hanging from gripper b has its over-the-bar energy lower than the belief's and it refuses to
+    arm the belief's plan 2 (ERR_RANGE: its pump target is at the planner's 0.95 of that barrier). The host plans
+    leap 2 again below 0.92 of the barrier (traverse.REFUSED_ENERGY_FRAC) and the robot arms and flies it. The
+    catch is not asserted: on this robot the firmware flies a model 5 % off in lc1 that it did not identify."""
+    belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
+    plant = tmp_path / "plant.json"
+    plant.write_text(json.dumps(dict(belief, lc1=0.526)))
+    p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, -0.5), (6.5, 0.0)], "--plant", str(plant), "--noise",
+                         "0.002:0.05", "--seed", "2", "--no-animation")
+    assert s["leaps_caught"] >= 1, p.stdout + p.stderr
+    ev = [e[1] for e in s["events"]]
+    again = [e for e in ev if e.startswith("plan 2 made again for the belief, pump target")]
+    assert len(again) == 1 and "below 0.92 of going over the bar" in again[0], ev
+    assert ev.index(again[0]) < ev.index("plan 2 armed"), ev
+    leap2 = json.loads((rep / "sil_summary.json").read_text())["leaps"][1]
+    assert leap2["plan_id"] == 0x7A002002 and leap2["t_release"] is not None, leap2
+    assert leap2["start_energy"]["plan_J"] < 0.92 * 36.0, leap2
+
+
 def test_infeasible_leap_stops_safely_on_the_last_bar(sil_bin, tmp_path):
     # leap 2 (10 m) is beyond any take-off the planner can find: leap 1 flies, the robot stays on bar 1
     p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, 0.0), (12.5, 0.0)], "--no-animation")

@@ -7,6 +7,8 @@
 #include <stdbool.h>
 #include "ricochet/model.h"
 
+#define RC_FIT_MAX 8   /* unknowns of the accelerometer's least-squares fits (flight.c) */
+
 /* ---- tables: cubic Hermite on a uniform grid of values y and slopes dy (both from the plan) ---- */
 typedef struct {
     const float *y, *dy;
@@ -252,7 +254,7 @@ typedef struct {
                                * velocity times time: the integrals of the specific force */
     float accN[21], accr[6];  /* normal equations of (u1, u2, -r(0), -r'(0)), lower triangle */
     float acc_p[6], acc_w[6]; /* the prior: the model's u1, u2 and what it says of a, b; its weights */
-    float accL[6][6], accb[6];/* the last solve's factor and right-hand side (split over two ticks) */
+    float accL[6][RC_FIT_MAX], accb[6];  /* the last solve's factor and right-hand side (two ticks) */
     bool acc_factored;
     unsigned acc_n;
     float acc_var;            /* m^2: a row's error variance (the prior's weight) */
@@ -266,28 +268,38 @@ typedef struct {
 
 /* ---- the sensor's own motion in the take-off from gripper b (flight.c, rc_acc_hang_*) ----
  * Hanging from gripper b the IMU at gripper a is the far end, s(t) = bar + l1 e1 + l2 e12: its specific force
- * integrated twice from a reference sample against the angles gives the lengths' errors dl1, dl2 and the sensor's
- * velocity at the reference, angles only (no rates). Least squares on the same rows as the flight's fit. */
+ * integrated twice from a reference sample against the angles gives the lengths' errors dl1, dl2, the sensor's
+ * velocity at the reference, and the first bar's calibration's gain error eps on the axis along link a (about
+ * the calibration's centroid c: true = calibrated + eps (calibrated - c)). That axis carries the far end's
+ * centripetal acceleration, many g on a long leap's whip where the calibration saw one: its integral does not
+ * cancel, and a gain 0.05 % off made 10-20 mm/s of the sensor's velocity at the release. Angles only (no rates).
+ * Least squares on the flight's rows, 7 unknowns. */
 typedef struct {
     bool on;                  /* reference taken */
     bool solved, factored;
     float l1, l2, g;
+    float c;                  /* m/s^2: the calibration's centroid on the axis along link a */
     float phi, t;             /* the previous sample's link-a angle; s since the reference */
     float F[2], D[2];         /* the specific force's integrals (world), from the reference */
-    float N[21], r[6];        /* normal equations of (-dl1, -dl2, -(s(ref) - bar), -s'(ref)), lower triangle */
-    float p[6], w[6];         /* the prior (the model's lengths, the angles' and rates' reference state), weights */
-    float L[6][6], b[6];      /* the factor and right-hand side (split over two ticks) */
-    float x[6];               /* the last solution */
+    float Fe[2], De[2];       /* the same of the reading along link a less its centroid (eps' regressor) */
+    float N[28], r[7];        /* normal equations of (-dl1, -dl2, -(s(ref) - bar), -s'(ref), -eps), lower triangle */
+    float p[7], w[7];         /* the prior (the model's lengths, the angles' and rates' reference state, the
+                               * calibration), weights */
+    float L[7][RC_FIT_MAX], b[7]; /* the factor and right-hand side (split over two ticks) */
+    float x[7];               /* the last solution */
     unsigned n;
 } rc_acc_hang_t;
 
-/* The reference sample (model frame, gripper b holding: link 1 is link b), link a's angle. */
-void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *raw, float phi_a);
+/* The reference sample (model frame, gripper b holding: link 1 is link b), link a's angle, the calibration's
+ * centroid on the axis along link a (m/s^2). */
+void rc_acc_hang_start(rc_acc_hang_t *h, const rc_model_t *m, const rc_joint_t *raw, float phi_a, float c);
 /* One calibrated accelerometer sample with its raw joint sample, still hanging; solves every 16th. */
 void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, const float acc[2], float dt);
 /* The sensor at the last sample: position relative to the bar, velocity, and the lengths' errors (false if not
  * solved yet). */
 bool rc_acc_hang_state(const rc_acc_hang_t *h, float s[2], float v[2], float dl[2]);
+/* The calibration's gain error along link a that the take-off measured (false if not solved). */
+bool rc_acc_hang_gain_err(const rc_acc_hang_t *h, float *eps);
 /* The flight's accelerometer reference is the sensor at s, moving at v (relative to the bar): call before the
  * reference sample. */
 void rc_flight_acc_carry(rc_flight_t *f, const float s[2], const float v[2], const float dl[2]);

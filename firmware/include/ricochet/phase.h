@@ -33,6 +33,8 @@ typedef struct {
     float acc_S[2][4];            /* sums of x, x^2, y, x y about that origin */
     long acc_n;
     float acc_gain[2], acc_off[2];/* measured = gain x true + off, set at each release */
+    float acc_c[2];               /* the calibration's centroid (m/s^2): its errors turn the line about it */
+    bool acc_refined;             /* a take-off from gripper b measured the calibration's errors (flight_acc) */
     bool acc_cal;                 /* calibrated: the flight uses the accelerometer */
     rc_acc_hang_t acc_hang;       /* the sensor's motion in the take-off from gripper b (control.h) */
     float mass;                   /* kg: the total mass the last flight's accelerometer implied (0: none yet) */

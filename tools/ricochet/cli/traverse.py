@@ -41,6 +41,12 @@ DEFAULT_REALTIME = 20.0
 DEFAULT_DWELL = 0.0
 PLAN_ID_BASE = 0x7A000000   # plan ids: base + leap number (1-based), distinct per leap, same on every run
 REPLAN_ID = 0x1000          # ... plus this for a leap planned again for the identified robot
+REFUSED_ID = 0x2000         # ... or this for one planned again, lower, after the robot refused it (ERR_RANGE)
+# A plan the robot refuses to arm (ERR_RANGE: its model, with the mass its flight measured, puts the plan's pump
+# target above 0.97 of going over the bar, phase.c E_CAP_FRAC; the planner keeps 0.95 of the belief's barrier,
+# Margins.energy_frac) is made again below this fraction of the barrier: room for a barrier 5 % lower than the
+# belief's (a mass measured 2 % low lowers the swapped frame's by about 3 %)
+REFUSED_ENERGY_FRAC = 0.92
 STALL_S = 15.0              # wall seconds without a frame from the robot: the SIL or the bus is stuck
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
 # the robot's answers that mean a frame of the download was lost on the way (ISO-TP sequence broken, the
@@ -206,7 +212,8 @@ class Follower:
         # it): a plan made for the belief that it refuses for that robot is made again for it; with replan, every
         # later leap is, before it is armed (off by default: on the one robot measured it cost the catch, docs/demo.md)
         self.ident, self.ident_applied = None, False
-        self.replanned = set()
+        self.replanned = set()       # leaps planned again for the identified robot (--replan)
+        self.refused = set()         # leaps planned again after the robot refused them (ERR_RANGE)
         self.phase, self.fault, self.leaps_done, self.armed_id = "HANG", 0, 0, 0
         self.energy, self.t_robot = 0.0, 0.0
         self.t_swing = None          # robot time the current SWING began
@@ -230,27 +237,36 @@ class Follower:
     def _event(self, text):
         self.events.append((round(self.t_robot, 3), text))
 
-    def _replan(self, i):
-        """Plans leap i again for the robot the firmware flies (the identified one, hanging from the gripper that
-        holds bar i) and puts it in place of the belief's; False when there is no identified robot to plan for
-        or no plan for it."""
-        if not (self.ident_applied and self.ident and self.gaps) or i in self.replanned:
+    def _replan(self, i, refused=False):
+        """Plans leap i again and puts it in place of the one made before; False when there is nothing new to plan
+        or no plan. Not refused (--replan): for the robot the firmware flies (the identified one, hanging from the
+        gripper that holds bar i), once. Refused (the robot's ERR_RANGE: its own model puts the plan's pump target
+        above REFUSED_ENERGY_FRAC of going over the bar; a mass measured in flight lowers that barrier): for the
+        identified robot if there is one, else the belief, with the pump's target kept below REFUSED_ENERGY_FRAC
+        of the barrier, once more."""
+        have_ident = bool(self.ident_applied and self.ident)
+        if not self.gaps or (not refused and (not have_ident or i in self.replanned)) \
+                or (refused and i in self.refused):
             return False
         from ricochet.params import from_identified, load, swapped
-        from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+        from ricochet.plan.takeoff import InfeasibleCourse, Margins, encode_container, plan_takeoff
         t0 = time.perf_counter()
+        whom = "the identified robot" if have_ident else "the belief"
+        margins = Margins(energy_frac=REFUSED_ENERGY_FRAC) if refused else None
         try:
-            r = from_identified(load(), *self.ident)
+            r = from_identified(load(), *self.ident) if have_ident else load()
             r = swapped(r) if i % 2 else r
             d, h = self.gaps[i]
-            plan = plan_takeoff(d, h, robot=r, e_start=self.energy if i > 0 else None)
+            plan = plan_takeoff(d, h, robot=r, margins=margins, e_start=self.energy if i > 0 else None)
         except (InfeasibleCourse, ValueError) as e:
-            self._event(f"plan {i + 1}: no plan for the identified robot ({e})")
+            self._event(f"plan {i + 1}: no plan for {whom} ({e})")
             return False
-        self.ids[i] = PLAN_ID_BASE + REPLAN_ID + i + 1
+        (self.refused if refused else self.replanned).add(i)
+        self.ids[i] = PLAN_ID_BASE + (REFUSED_ID if refused else REPLAN_ID) + i + 1
         self.blobs[i] = encode_container(plan.fields(), plan_id=self.ids[i], robot=r)
-        self.replanned.add(i)
-        self._event(f"plan {i + 1} made again for the identified robot ({time.perf_counter() - t0:.2f} s)")
+        self._event(f"plan {i + 1} made again for {whom}" + (f", pump target {plan.e_pump:.1f} J below "
+                    f"{REFUSED_ENERGY_FRAC:g} of going over the bar" if refused else "")
+                    + f" ({time.perf_counter() - t0:.2f} s)")
         return True
 
     def on_frame(self, name, s):
@@ -320,7 +336,7 @@ class Follower:
             except CommandRefused as e:
                 if "ERR_PHASE" in str(e):
                     return
-                if "ERR_RANGE" in str(e) and self._replan(i):
+                if "ERR_RANGE" in str(e) and (self._replan(i) or self._replan(i, refused=True)):
                     self.loaded = i   # download the new plan, then arm it
                     return
                 self.failure = (i, f"the robot refused to arm plan {i + 1}: {e}")
