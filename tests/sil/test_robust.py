@@ -144,14 +144,15 @@ def test_the_nominal_robot_is_caught_and_a_failure_re_flies_from_its_command(tmp
     assert nominal.returncode == 0, nominal.stderr
     res = json.loads(nominal.stdout)
     assert res["caught"] == res["runs"] == 3
-    # a robot 10 % off in its masses, CoM and inertias (the model class at twice its range): leaps miss; each miss
-    # is listed with the command that re-flies it
-    bad = _robust(tmp_path, "bad", "--profile", "model@2", "--runs", 6, "--seed", 5, "--d-range", 5, 8,
+    # a robot 20 % off in its masses, CoM and inertias (the model class at four times its range; at twice it, 10 %,
+    # the firmware now catches all six since the take-off's start follows the identified robot): leaps miss; each
+    # miss is listed with the command that re-flies it
+    bad = _robust(tmp_path, "bad", "--profile", "model@4", "--runs", 6, "--seed", 5, "--d-range", 5, 8,
                   "--h-range", 0, 0, "--workers", 2)
     assert bad.returncode == 0, bad.stderr
     rows = json.loads((tmp_path / "bad" / "summary.json").read_text())["runs_detail"]
     fails = [r for r in rows if not r["caught"]]
-    assert fails, "a robot 10 % off its model should make some leaps miss"
+    assert fails, "a robot 20 % off its model should make some leaps miss"
     md = (tmp_path / "bad" / "summary.md").read_text()
     f = fails[0]
     cmd = campaign.refly_command(f, tmp_path / "bad" / "plants" / f"run-{f['index']:05d}.json")
