@@ -27,7 +27,10 @@
 #define ANGLE_ABSURD 1e4f    /* rad: no IMU reports this, even unwrapped */
 #define LAND_OUT_FRAC 0.9f   /* the landing law hands over to the swing below this fraction of e_wrap */
 #define LAND_TIME_MAX 8.0f   /* s: a landing still above that after this long means the torque is not acting */
-#define STILL_RATE 0.05f     /* rad/s: hanging still enough to calibrate the IMU (both rates below) */
+#define STILL_RATE 0.05f     /* rad/s: hanging still enough to calibrate the IMU (the rates' RMS below) */
+#define STILL_TAU 0.1f       /* s: the RMS's averaging time. A test of each tick's rate restarted the stretch on the
+                              * rates' noise (the gyro's 0.05 rad/s, a 14-bit encoder's): 2.5 % of noise-class
+                              * robots never found 0.3 s still and flew uncalibrated, up to 5 mrad off; most missed */
 #define CAL_GIVE_UP 3.0f     /* s in HANG past imu_cal without a still stretch: fly uncalibrated */
 #define JAW_TEST_MAX 0.2f    /* s: a jaw test with no closed feedback by then has failed */
 #define AGE_MAX 0.05f        /* s: a sample older than this is not predicted forward (sensors_sane flags it) */
@@ -53,6 +56,7 @@ static void enter(rc_behaviour_t *b, int phase)
 void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_time_max)
 {
     *b = (rc_behaviour_t){0};
+    b->still_ms = 4.0f * STILL_RATE * STILL_RATE;   /* still only once the rates' mean square has come down */
     b->period = period;
     b->catch_tol = catch_tol;
     b->sat_time_max = sat_time_max;
@@ -276,7 +280,8 @@ static void calibrate_imu(rc_behaviour_t *b, const rc_inputs_t *in)
         return;
     }
     const rc_model_t *m = &b->model[b->holding];
-    const bool still = fabsf(b->js.dth1) < STILL_RATE && fabsf(b->js.dth2) < STILL_RATE;
+    b->still_ms += (b->period / STILL_TAU) * (b->js.dth1 * b->js.dth1 + b->js.dth2 * b->js.dth2 - b->still_ms);
+    const bool still = b->still_ms < STILL_RATE * STILL_RATE;
     if (!still) {
         b->bias_sum = 0.0f;
         b->bias_n = 0;

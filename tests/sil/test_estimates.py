@@ -12,12 +12,12 @@ from ricochet.params import PARAMS_FILE, from_identified, load
 BELIEF = json.loads(open(PARAMS_FILE).read())
 
 
-def fly(sil_bin, plan, tmp_path, **plant):
+def fly(sil_bin, plan, tmp_path, seed=4, **plant):
     p = tmp_path / "plant.json"
     p.write_text(json.dumps(dict(BELIEF, **plant)))
     s = tmp_path / "s.json"
     subprocess.run([str(sil_bin), "--plan", str(plan), "--plant", str(p), "--summary", str(s), "--duration", "45",
-                    "--seed", "4", "--quiet"], capture_output=True, text=True, timeout=300)
+                    "--seed", str(seed), "--quiet"], capture_output=True, text=True, timeout=300)
     return json.loads(s.read_text())
 
 
@@ -41,6 +41,32 @@ def test_the_imu_offset_is_calibrated_hanging_still(sil_bin, planned, tmp_path, 
     s = fly(sil_bin, planned(6.0, 0.0), tmp_path, imu_bias_rad=bias, imu_noise_rad=0.002)
     e = s["firmware_estimates"]
     assert e["imu_calibrated"] and abs(e["imu_bias_rad"] - bias) < 5e-4, e
+
+
+# the noise class's sensors (perturb.py "noise" at magnitude 1): a 14-bit shoulder encoder, the IMU's 2 mrad and
+# 0.05 rad/s, the accelerometer's 0.08 m/s^2; per case the IMU's offset, the accelerometer's offsets and gains,
+# the SIL's seed
+NOISY_IMU = dict(encoder_counts_per_rev=16384.0, imu_noise_rad=0.002, imu_rate_noise_rad_s=0.05,
+                 imu_acc_noise_m_s2=0.08)
+NOISY_CASES = [   # runs 530, 629, 308, 155 of `ricochet robust --profile noise --runs 1000 --seed 1`
+    (0.003709, 0.324713, 0.180153, 0.027206, 0.010326, 1613356883),
+    (0.004087, -0.282463, 0.224495, -0.02091, -0.007878, 314012990),
+    (0.003773, -0.106774, -0.146188, -0.026421, 0.007394, 49031078),
+    (-0.003302, -0.302728, 0.298254, 0.012662, -0.005782, 1449034160),
+    (0.004, 0.3, -0.2, 0.02, -0.01, 4), (-0.004, -0.3, 0.2, -0.02, 0.01, 5)]
+
+
+@pytest.mark.parametrize("bias, ax, ay, sx, sy, seed", NOISY_CASES)
+def test_the_imu_offset_is_calibrated_under_the_rates_noise(sil_bin, planned, tmp_path, bias, ax, ay, sx, sy, seed):
+    """Stillness is the rates' RMS over 0.1 s below 0.05 rad/s (phase.c calibrate_imu). With each tick's rate
+    tested instead, the rates' noise (the gyro's, the quantised encoder's) restarted the still stretch: the first four cases (that
+    campaign's runs, its 17 misses among 1000 leaps) never found 0.3 s still, gave up after 3.3 s and flew with
+    the offset uncalibrated (3-4 mrad), here too (bias 0, a 6 m leap pumping 11.9 s on the first)."""
+    s = fly(sil_bin, planned(6.0, 0.0), tmp_path, imu_bias_rad=bias, imu_acc_bias_x_m_s2=ax, imu_acc_bias_y_m_s2=ay,
+            imu_acc_scale_x=sx, imu_acc_scale_y=sy, seed=seed, **NOISY_IMU)
+    e = s["firmware_estimates"]
+    assert e["imu_calibrated"] and abs(e["imu_bias_rad"] - bias) < 5e-4, e
+    assert s["leaps"][0]["pump_time_s"] < 9.0, s["leaps"][0]   # (no 3 s wait for a stretch that never came)
 
 
 @pytest.mark.parametrize("age", [0.001, 0.0015, 0.002])

@@ -27,6 +27,7 @@ typedef struct {
     float jaw_t_cmd;          /* when the running jaw test closed the open gripper (< 0: none running) */
     float imu_cal;            /* s of hanging still that calibrate the IMU offset (0: no calibration) */
     float imu_bias, bias_sum, t_still;
+    float still_ms;               /* (rad/s)^2: the rates' mean square over STILL_TAU (calibrate_imu) */
     /* the accelerometer's calibration (hal.h acc_a): hanging from gripper a it sits at the pivot and reads gravity
      * alone, (-g cos phi_a, g sin phi_a), so each axis' gain and offset come from a regression over the swing */
     float acc_x0[2], acc_y0[2];   /* each axis' first sample (gravity's reading, the measured): the sums' origin */
