@@ -56,7 +56,7 @@ static void enter(rc_behaviour_t *b, int phase)
 void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_time_max)
 {
     *b = (rc_behaviour_t){0};
-    b->still_ms = 4.0f * STILL_RATE * STILL_RATE;   /* still only once the rates' mean square has come down */
+    b->still_ms = STILL_RATE * STILL_RATE;   /* at the threshold: a robot moving faster is not still from tick 1 */
     b->period = period;
     b->catch_tol = catch_tol;
     b->sat_time_max = sat_time_max;
