@@ -72,6 +72,7 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->e_prev = energy_now;
     p->gain = 0.0f;
     p->loss = 0.0f;
+    p->settled = 0u;
     p->prev_p1 = 0.0f;
     p->kick_t = 0.0f;
     p->kick_dir = 0.0f;
@@ -98,6 +99,8 @@ void rc_pump_reset(rc_pump_t *p, float energy_now)
     p->p1f = 0.0f;
     p->ddlev = 0.0f;
 }
+
+#define CLIMB_SETTLED 4u   /* half-swings (see the climb's integral in rc_pump_step) */
 
 static float clampf(float x, float lo, float hi) { return x > hi ? hi : (x < lo ? lo : x); }
 
@@ -220,6 +223,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         p->e_prev = energy;
         p->gain = c->gain0;
         p->loss = 0.0f;
+        p->settled = 0u;
         p->amp = next_amp(p, c, e_target);
         p->at_target = p->amp == 0.0f;
         const float k = r->dphi, b = r->phi - r->dphi * s->th1;
@@ -305,6 +309,14 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
          * still be on its way back: the level is the bare constraint's) */
         p->e_prev = p->e_ext;
         p->e_ext = ready && p->lev < LEV_OVER ? p->lev_here : energy;
+        /* a climb settled short of its target (CLIMB_SETTLED half-swings each within e_tol of the last, more
+         * than e_tol short): friction its level law cannot see holds it there (0.3 J short for 300 s on a
+         * realistic plant from gripper b, no take-off): integral action on its aim from then on */
+        const bool short_settled = p->climb && fabsf(p->e_ext - p->e_prev) < c->e_tol && e_aim - p->e_ext > c->e_tol
+                                   && e_aim - p->e_ext < c->loss_band * e_aim;
+        p->settled = short_settled ? p->settled + 1u : 0u;
+        if (p->settled >= CLIMB_SETTLED)
+            p->loss = clampf(p->loss + c->loss_gain * (e_aim - p->e_ext), 0.0f, c->loss_max);
         if (p->climb) {
             /* the next half-swing's largest amplitude: all of it while what it can add (the last half-swing's gain,
              * grow times) is short of the target (reach_margin above), less as the target lies nearer: the level
@@ -372,7 +384,7 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
         const float ahead = p->lev + dl * ta + 0.5f * dd * ta * ta;
         /* from a swing, a half-swing to a front extreme leaves the last of the climb to the back one (take-off
          * starts there): it pumps to front_frac of the aim at most, and a level between that and the aim holds */
-        float aim = e_aim;
+        float aim = e_aim + p->loss;   /* (the settled climb's integral, above) */
         if (p->from_swing && p1 > 0.0f && ahead < e_aim)
             aim = ahead > c->front_frac * e_aim ? ahead : c->front_frac * e_aim;
         float want = clampf(c->k_lev * (aim - ahead), -(p->from_swing ? p->d_half : c->a_trim), p->a_half);

@@ -177,6 +177,24 @@ def test_a_refused_plan_is_made_again_below_the_barrier_and_flown(sil_bin, tmp_p
     assert leap2["start_energy"]["plan_J"] < 0.92 * 36.0, leap2
 
 
+def test_a_climb_from_the_swing_that_settles_short_still_takes_off(sil_bin, tmp_path):
+    """Realistic plant 34 of the 50 (perturb.draw("realistic", 34, 7, robot.json)), the default course's first two
+    leaps, seed 1034: the robot refuses the belief's plan 2 (ERR_RANGE), the host plans it for the identified robot,
+    and the climb from the landing swing settles 0.3 J short of that plan's start (friction its level law does not
+    see): before the climb's integral action (swing.c CLIMB_SETTLED) it pumped there until the SIL's 103 s ran out,
+    never releasing and never faulting. Now leap 2 is released (caught or missed, a defined end either way)."""
+    from ricochet.sim import perturb
+    belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
+    plant = tmp_path / "plant.json"
+    plant.write_text(json.dumps(perturb.draw("realistic", 34, 7, belief)[0]))
+    p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, -0.5), (6.5, 0.0)], "--plant", str(plant), "--seed", "1034",
+                         "--no-animation")
+    leaps = json.loads((rep / "sil_summary.json").read_text())["leaps"]
+    assert len(leaps) == 2, p.stdout + p.stderr
+    assert leaps[1]["t_release"] is not None, leaps[1]
+    assert leaps[1]["outcome"] == "caught" or "MISSED_CATCH" in leaps[1]["outcome"], leaps[1]
+
+
 def test_infeasible_leap_stops_safely_on_the_last_bar(sil_bin, tmp_path):
     # leap 2 (10 m) is beyond any take-off the planner can find: leap 1 flies, the robot stays on bar 1
     p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, 0.0), (12.5, 0.0)], "--no-animation")

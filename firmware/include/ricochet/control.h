@@ -109,6 +109,7 @@ typedef struct {
     float e_prev;     /* the one before */
     float gain;       /* learned growth per half-swing per rad of amplitude */
     float loss;       /* J: learned energy lost per half-swing to friction the pump cannot see (bar, joints) */
+    unsigned settled; /* the climb's consecutive half-swings settled short of its target (swing.c) */
     float prev_p1;    /* previous p1 (momentum about the bar) */
     float kick_t;     /* time left of the kick's ramp, s */
     float kick_dir;   /* the kick's direction (+-1) while it holds, 0 otherwise */
