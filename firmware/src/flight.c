@@ -466,20 +466,32 @@ static LDL_INLINE bool split_solve(unsigned ns, int n, const float *N, const flo
     return true;
 }
 
-/* One period of the accelerometer: its mean specific force into the world at the period's middle angle (from
- * *phi, the previous sample's, to phi), then its velocity F and position D (trapezoid) since the reference. */
+/* The rotation of the sensor frame into the world at the period's middle angle (from phi_prev, the previous
+ * sample's link-a angle, to phi). */
+static inline void mid_rotation(float phi_prev, float phi, float *sp, float *cp)
+{
+    rc_sincosf(phi_prev + 0.5f * rc_wrap_pi(phi - phi_prev), sp, cp);
+}
+
+/* A world-frame specific force w over one period into F (trapezoid) and D. */
+static inline void integrate_world(const float w[2], float dt, float F[2], float D[2])
+{
+    for (int i = 0; i < 2; i++) {
+        const float Fn = F[i] + w[i] * dt;
+        D[i] += 0.5f * (F[i] + Fn) * dt;
+        F[i] = Fn;
+    }
+}
+
+/* One period of the accelerometer: its mean specific force into the world at the period's middle angle, then its
+ * velocity F and position D since the reference. */
 static inline void integrate_acc(float *phi_prev, float phi, const float acc[2], float dt, float F[2], float D[2],
                                  float *t)
 {
-    const float mid = *phi_prev + 0.5f * rc_wrap_pi(phi - *phi_prev);
     float sp, cp;
-    rc_sincosf(mid, &sp, &cp);
-    const float wx = acc[0] * sp + acc[1] * cp, wy = -acc[0] * cp + acc[1] * sp;
-    const float Fx = F[0] + wx * dt, Fy = F[1] + wy * dt;
-    D[0] += 0.5f * (F[0] + Fx) * dt;
-    D[1] += 0.5f * (F[1] + Fy) * dt;
-    F[0] = Fx;
-    F[1] = Fy;
+    mid_rotation(*phi_prev, phi, &sp, &cp);
+    const float w[2] = {acc[0] * sp + acc[1] * cp, -acc[0] * cp + acc[1] * sp};
+    integrate_world(w, dt, F, D);
     *t += dt;
     *phi_prev = phi;
 }
@@ -618,17 +630,12 @@ void rc_acc_hang_sample(rc_acc_hang_t *h, const rc_joint_t *raw, float phi_a, co
 {
     if (!h->on)
         return;
-    {   /* the reading along link a less its centroid, into the world at the period's middle angle, integrated as
-         * the whole reading is (integrate_acc): the gain error's regressor */
-        const float mid = h->phi + 0.5f * rc_wrap_pi(phi_a - h->phi);
+    {   /* the reading along link a less its centroid, integrated as the whole reading is (integrate_acc): the
+         * gain error's regressor */
         float sp, cp;
-        rc_sincosf(mid, &sp, &cp);
+        mid_rotation(h->phi, phi_a, &sp, &cp);
         const float e = acc[0] - h->c, w[2] = {e * sp, -e * cp};
-        for (int i = 0; i < 2; i++) {
-            const float Fn = h->Fe[i] + w[i] * dt;
-            h->De[i] += 0.5f * (h->Fe[i] + Fn) * dt;
-            h->Fe[i] = Fn;
-        }
+        integrate_world(w, dt, h->Fe, h->De);
     }
     integrate_acc(&h->phi, phi_a, acc, dt, h->F, h->D, &h->t);
     float s1, c1, s12, c12;

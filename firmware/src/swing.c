@@ -309,15 +309,15 @@ void rc_pump_step(rc_pump_t *p, const rc_pump_cfg_t *c, const rc_dyn_t *d, const
          * still be on its way back: the level is the bare constraint's) */
         p->e_prev = p->e_ext;
         p->e_ext = ready && p->lev < LEV_OVER ? p->lev_here : energy;
-        /* a climb settled short of its target (CLIMB_SETTLED half-swings each within e_tol of the last, more
-         * than e_tol short): friction its level law cannot see holds it there (0.3 J short for 300 s on a
-         * realistic plant from gripper b, no take-off): integral action on its aim from then on */
-        const bool short_settled = p->climb && fabsf(p->e_ext - p->e_prev) < c->e_tol && e_aim - p->e_ext > c->e_tol
-                                   && e_aim - p->e_ext < c->loss_band * e_aim;
-        p->settled = short_settled ? p->settled + 1u : 0u;
-        if (p->settled >= CLIMB_SETTLED)
-            p->loss = clampf(p->loss + c->loss_gain * (e_aim - p->e_ext), 0.0f, c->loss_max);
         if (p->climb) {
+            /* settled short of its target (CLIMB_SETTLED half-swings each within e_tol of the last, more than e_tol
+             * short): friction its level law cannot see holds it there (0.3 J short for 300 s on a realistic plant
+             * from gripper b, no take-off): integral action on its aim from then on */
+            const bool short_settled = fabsf(p->e_ext - p->e_prev) < c->e_tol && e_aim - p->e_ext > c->e_tol
+                                       && e_aim - p->e_ext < c->loss_band * e_aim;
+            p->settled = short_settled ? p->settled + 1u : 0u;
+            if (p->settled >= CLIMB_SETTLED)
+                p->loss = clampf(p->loss + c->loss_gain * (e_aim - p->e_ext), 0.0f, c->loss_max);
             /* the next half-swing's largest amplitude: all of it while what it can add (the last half-swing's gain,
              * grow times) is short of the target (reach_margin above), less as the target lies nearer: the level
              * is cut accurately only late in a half-swing. The climb's half-swings teach the per-half-swing law
