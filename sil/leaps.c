@@ -60,7 +60,10 @@ void sil_leaps_begin(sil_leaps_t *L, const sil_tick_t *k, uint32_t plan_id, doub
                      int to_bar, int grip)
 {
     sil_leap_t *prev = sil_leaps_current(L);
-    if (prev && !prev->ended) finish(prev, k, prev->caught ? "caught (next leap armed)" : "superseded", false);
+    /* a plan armed in place of one never released from the same bar (a take-off on the way the firmware gave back
+     * unflown, then the leap's take-off from a back extreme): the same leap, flown with the new plan */
+    if (prev && !prev->ended && !prev->released && prev->from_bar == from_bar) L->n--;
+    else if (prev && !prev->ended) finish(prev, k, prev->caught ? "caught (next leap armed)" : "superseded", false);
     if (L->n >= SIL_BARS_MAX) return;
     sil_leap_t *lp = &L->leap[L->n++];
     memset(lp, 0, sizeof *lp);

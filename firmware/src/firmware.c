@@ -78,8 +78,15 @@ void rc_fw_step(rc_fw_t *fw, const rc_inputs_t *in, rc_outputs_t *out)
         rc_proto_rx(&fw->proto, fw, &in->rx[i], in->t);
 
     const unsigned ev = rc_phase_step(&fw->beh, rc_plan_store_armed(&fw->plans), in, out, &fw->tel);
-    if (ev & RC_EV_LEAP_DONE)
+    if (ev & RC_EV_LEAP_DONE) {
         rc_plan_store_disarm(&fw->plans);
+        /* the next leap, armed during this one: from the catch's tick (the landing swing is its take-off); a
+         * plan the robot on the new bar cannot fly stays unarmed (the host's arm then gets the reason) */
+        const rc_plan_t *p = (ev & RC_EV_CAUGHT) ? rc_plan_store_find(&fw->plans, fw->next_id) : NULL;
+        if (p != NULL && rc_phase_plan_ok(&fw->beh, p))
+            (void)rc_plan_store_arm(&fw->plans, fw->next_id);
+        fw->next_id = 0u;
+    }
 
     /* The actuator limit holds whatever the control law asked; a non-finite command becomes no torque. */
     if (!isfinite(out->tau))
@@ -97,7 +104,7 @@ void rc_fw_step(rc_fw_t *fw, const rc_inputs_t *in, rc_outputs_t *out)
 
 rc_result_t rc_fw_load_plan_begin(rc_fw_t *fw, rc_plan_check_t *ck, const uint8_t *buf, size_t len)
 {
-    if (!rc_phase_can_load(&fw->beh))
+    if (!rc_fw_can_load(fw))
         return RC_ERR_PHASE;
     rc_plan_check_begin(ck, buf, len);
     return RC_OK;
@@ -106,7 +113,7 @@ rc_result_t rc_fw_load_plan_begin(rc_fw_t *fw, rc_plan_check_t *ck, const uint8_
 rc_result_t rc_fw_load_plan_finish(rc_fw_t *fw, const rc_plan_check_t *ck, const uint8_t *buf, uint32_t *plan_id,
                                    uint32_t *crc)
 {
-    if (!rc_phase_can_load(&fw->beh))
+    if (!rc_fw_can_load(fw))
         return RC_ERR_PHASE;   /* asked again: the phase may have moved on while the check ran */
     return rc_plan_store_commit(&fw->plans, ck, buf, plan_id, crc);
 }
@@ -120,6 +127,27 @@ rc_result_t rc_fw_load_plan(rc_fw_t *fw, const uint8_t *buf, size_t len, uint32_
         return r;
     (void)rc_plan_check_step(&ck, buf, RC_PLAN_MAX_BYTES);
     return rc_fw_load_plan_finish(fw, &ck, buf, plan_id, crc);
+}
+
+/* (a plan queued for the next bar sits in the slot a load would write: the load waits for the catch) */
+bool rc_fw_can_load(const rc_fw_t *fw)
+{
+    return rc_phase_can_load(&fw->beh) && fw->next_id == 0u;
+}
+
+rc_result_t rc_fw_arm_next(rc_fw_t *fw, uint32_t plan_id)
+{
+    const rc_plan_t *p = rc_plan_store_find(&fw->plans, plan_id);
+    const rc_plan_t *armed = rc_plan_store_armed(&fw->plans);
+    /* a leap in progress (its plan armed, off the bar's swing phases), not faulted */
+    if (armed == NULL || rc_phase_can_arm(&fw->beh) || fw->beh.phase == RC_PHASE_FAULT)
+        return RC_ERR_PHASE;
+    if (p == NULL)
+        return RC_ERR_NO_PLAN;
+    if (plan_id == armed->plan_id)
+        return RC_ERR_PHASE;
+    fw->next_id = plan_id;
+    return RC_OK;
 }
 
 rc_result_t rc_fw_arm(rc_fw_t *fw, uint32_t plan_id)
@@ -143,6 +171,7 @@ rc_result_t rc_fw_abort(rc_fw_t *fw)
 {
     rc_phase_abort(&fw->beh);
     rc_plan_store_disarm(&fw->plans);
+    fw->next_id = 0u;
     fw->tel.armed_plan_id = 0u;
     return RC_OK;
 }

@@ -44,6 +44,18 @@
 #define TO_START_BELOW 0.5f  /* rad: its range reaches this far below the plan's table */
 #define TO_START_RANGE 0.1f  /* a start energy this far (relative) from the plan's is not believed */
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
+/* The take-off entered on a forward swing after a catch (rico_*): the plan's table reached from the swing the catch
+ * left, its release's error (z = theta10'^2 / 2 from the present state along the table, rc_to_start_release_z)
+ * steered out by an offset on the table until RICO_END before theta10 */
+#define RICO_PASS_STEPS 8u   /* steps per tick of the pass after a catch (the swing does not wait) */
+#define RICO_BELOW 0.3f      /* rad: the pass reaches this far below the angle it starts at */
+#define RICO_ENTER_BEFORE 0.6f /* rad: entered at least this far before theta10 */
+#define RICO_FULL 0.5f       /* rad before theta10: the steering's full authority ends here */
+#define RICO_END 0.25f        /* ... and its last at this, where the error is checked */
+#define RICO_GO_ERR 0.03f    /* a release z further off than this at RICO_END: not flown */
+#define RICO_GAIN 4.0f       /* rad per unit of relative z error */
+#define RICO_AMAX 0.25f      /* rad: the steering's largest offset */
+#define RICO_W 30.0f         /* rad/s: its second-order filter's bandwidth (critically damped) */
 
 static const float TAU_MAX = (float)RC_ROBOT_TAU_MAX;
 
@@ -90,9 +102,11 @@ bool rc_phase_can_arm(const rc_behaviour_t *b)
     return b->phase == RC_PHASE_HANG || b->phase == RC_PHASE_SWING;
 }
 
+/* Not in flight: its ticks have no room for a plan check (docs/BENCHMARKS.md); a take-off on the way leaves the bar
+ * phases no time, so the next plan is received and checked during the take-off and the catch. */
 bool rc_phase_can_load(const rc_behaviour_t *b)
 {
-    return b->phase != RC_PHASE_TAKEOFF && b->phase != RC_PHASE_FLIGHT && b->phase != RC_PHASE_CATCH;
+    return b->phase != RC_PHASE_FLIGHT;
 }
 
 static void start_blend(rc_behaviour_t *b, float phi, float dphi, float tb)
@@ -363,7 +377,7 @@ static void land_update(rc_behaviour_t *b)
     const float ew = b->e_wrap[b->holding];
     if (b->landing && b->energy < LAND_OUT_FRAC * ew) {
         land_end(b);
-    } else if (!b->landing && b->energy > ew) {
+    } else if (!b->landing && b->energy > ew && b->impact_hold == 0) {
         b->landing = true;
         b->t_land = b->t;
     }
@@ -378,7 +392,7 @@ static bool land_update_to_leap(rc_behaviour_t *b, const rc_plan_t *plan)
         land_end(b);
         return true;
     }
-    if (!b->landing && b->energy > b->e_wrap[b->holding] && b->energy >= e_t) {
+    if (!b->landing && b->energy > b->e_wrap[b->holding] && b->energy >= e_t && b->impact_hold == 0) {
         b->landing = true;
         b->t_land = b->t;
     }
@@ -491,7 +505,96 @@ static float takeoff_torque(rc_behaviour_t *b)
     rc_ref_t r = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
     rc_table_eval(&b->to_tab, b->js.th1, &r.phi, &r.dphi, &r.ddphi);
     r.off = blend_offset(b, &r.doff, &r.ddoff);
+    if (b->rico) {
+        r.off += b->rico_off;
+        r.doff += b->rico_doff;
+        r.ddoff += b->rico_ddoff;
+    }
     return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0) + friction_comp(b);
+}
+
+/* The release a swing heads for along the take-off table from this state: its z = theta1'^2 / 2 through the pass
+ * (rc_to_start_release_z), relative to the plan's, less 1; *sgn: the offset's lever on it, cos(theta1 + theta2)
+ * (the gravity torque's share of the offset is g W5 cos(theta1 + theta2) times it: it goes through zero with the
+ * arm horizontal, smoothly; its sign alone flipped the command there, 0.3 rad in a tick, and the filter's second
+ * derivative asked the shoulder for 40 N m). theta1' is the link's own: the arm off the
+ * table by the blend or the steering comes back to it through the tracking, not at once (the rate it would have
+ * with the arm put on the table at once, p1 / (d11 + d12 phi'), read 2 % where the swing released 10 % short
+ * in z, and made the steering's own offset look like an error to steer). False where the pass does not reach or
+ * the swing is not heading for the release. */
+static bool rico_error(const rc_behaviour_t *b, float *err, float *sgn)
+{
+    const rc_dyn_t *d = &b->model[b->holding].hang;
+    float zr, s12, c12;
+    if (!(b->js.dth1 > 0.0f)
+        || !rc_to_start_release_z(&b->to_start, b->js.th1, 0.5f * b->js.dth1 * b->js.dth1, &zr))
+        return false;
+    *err = zr / b->to_start.z_rel - 1.0f;
+    rc_sincosf(b->js.th1 + b->js.th2, &s12, &c12);
+    *sgn = d->W5 >= 0.0f ? c12 : -c12;
+    return true;
+}
+
+/* A plan made to take off on the way (RC_PLAN_FLAG_ON_THE_WAY: its table starts at the catch before it) enters its
+ * take-off as it starts, on the forward swing after that catch, early enough to steer the rest out; else (the swing
+ * turned back first) it pumps to its fallback's back extreme. */
+static bool rico_may_enter(rc_behaviour_t *b)
+{
+    if (!(b->leap.flags & RC_PLAN_FLAG_ON_THE_WAY) || !b->rico_open || b->js.dth1 <= 0.0f
+        || b->js.th1 > b->leap.theta10 - RICO_ENTER_BEFORE)
+        return false;
+    b->rico = true;
+    b->rico_open = false;   /* one try per catch */
+    b->rico_checked = false;
+    b->rico_off = b->rico_doff = b->rico_ddoff = 0.0f;
+    b->rico_err = 0.0f;
+    return true;
+}
+
+/* Each tick of such a take-off: the offset that steers its release to the plan's, full until RICO_FULL before
+ * theta10, none from RICO_END; there, a release still RICO_GO_ERR off is not flown (false). */
+static bool rico_steer(rc_behaviour_t *b)
+{
+    float err = 0.0f, sgn = 1.0f;
+    const bool known = rico_error(b, &err, &sgn);
+    const float to_go = b->leap.theta10 - b->js.th1;
+    if (known)
+        b->rico_err = err;
+    float cmd = 0.0f;
+    if (to_go > RICO_END && known) {
+        float wgt = (to_go - RICO_END) / (RICO_FULL - RICO_END);
+        wgt = wgt > 1.0f ? 1.0f : wgt;
+        cmd = RICO_GAIN * err * sgn;
+        cmd = cmd > RICO_AMAX ? RICO_AMAX : (cmd < -RICO_AMAX ? -RICO_AMAX : cmd);
+        cmd *= wgt;
+    }
+    const float dt = b->period;
+    b->rico_ddoff = RICO_W * RICO_W * (cmd - b->rico_off) - 2.0f * RICO_W * b->rico_doff;
+    b->rico_doff += dt * b->rico_ddoff;
+    b->rico_off += dt * b->rico_doff;
+    if (to_go <= RICO_END && !b->rico_checked) {
+        b->rico_checked = true;
+        if (!known || fabsf(b->rico_err) > RICO_GO_ERR)
+            return false;
+    }
+    return true;
+}
+
+/* A take-off on the way that cannot be flown (entered too late, or heading off its release at RICO_END): the plan
+ * is given back unflown (the store disarms it, no fault) and the swing goes on on the natural constraint; its table
+ * starts at a catch that has passed, so the host arms the leap's take-off from a back extreme instead
+ * (tools/ricochet/cli/traverse.py). */
+static unsigned rico_give_up(rc_behaviour_t *b)
+{
+    b->rico = false;
+    b->rico_open = false;
+    b->rico_given_up++;
+    b->plan_id = 0u;
+    b->checked_id = 0u;
+    start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);
+    rc_pump_reset(&b->pump, b->energy);
+    enter(b, RC_PHASE_SWING);
+    return RC_EV_LEAP_DONE;
 }
 
 /* In the air after a fault: hold the plan's catch posture without corrections. */
@@ -629,11 +732,18 @@ static void start_energy_tick(rc_behaviour_t *b)
     const rc_dyn_t *d = &b->model[b->holding].hang;
     if (b->to_start_due) {
         b->to_start_due = false;
-        rc_to_start_begin(&b->to_start, d, &b->to_tab, b->leap.theta10, b->leap.dtheta10,
-                          b->leap.theta1_to - TO_START_BELOW, TO_START_N);
+        /* after a catch the pass also reaches below the swing's present angle (a take-off entered on the way) */
+        float lo = b->leap.theta1_to - TO_START_BELOW;
+        const float span = b->leap.theta10 - lo;
+        if (b->leaps_done > 0u && b->js.th1 - RICO_BELOW < lo)
+            lo = b->js.th1 - RICO_BELOW;
+        const float n = (float)TO_START_N * (b->leap.theta10 - lo) / span;   /* the same step */
+        rc_to_start_begin(&b->to_start, d, &b->to_tab, b->leap.theta10, b->leap.dtheta10, lo,
+                          n < (float)(RC_TO_START_REC - 1u) ? (unsigned)n : RC_TO_START_REC - 1u);
         return;
     }
-    const rc_to_start_state_t st = rc_to_start_step(&b->to_start, d, &b->to_tab, TO_START_STEPS);
+    const rc_to_start_state_t st =
+        rc_to_start_step(&b->to_start, d, &b->to_tab, b->leaps_done > 0u ? RICO_PASS_STEPS : TO_START_STEPS);
     if (st == RC_TO_START_FAILED)
         b->to_start_known = true;   /* (the target stays) */
     if (st != RC_TO_START_FOUND)
@@ -671,6 +781,7 @@ static void start_leap(rc_behaviour_t *b, const rc_plan_t *plan, float barrier)
     set_start_energy(b, plan->e_pump);
     b->to_start_due = true;   /* the pass for the robot flown begins on the next tick */
     b->to_start_known = false;
+    b->rico = false;          /* (rico_may_enter says whether this leap takes off on the way) */
     enter(b, RC_PHASE_PUMP);
 }
 
@@ -777,15 +888,15 @@ static void caught(rc_behaviour_t *b, const rc_inputs_t *in)
      * sample and any older than the impact are not to be trusted (rc_phase_step holds the torque off) */
     b->impact_hold = 2 + (int)(in->sample_age / b->period);
     rates_from_sample(b, in);
-    /* enough energy to go over the top: the landing law; else hand over to the swing on the natural constraint
-     * of the new bar through a C1 blend */
+    /* the swing on the natural constraint of the new bar through a C1 blend; enough energy to go over the top
+     * starts the landing law once the rates are the impact's (impact_hold: a landing started on the straddling
+     * sample's energy ended on the next tick and held the next leap for its 0.6 s handover) */
     b->landing = false;
-    land_update(b);
-    if (!b->landing)
-        start_blend(b, b->k * b->js.th1 + b->b, b->k, LAND_TB);
+    start_blend(b, b->k * b->js.th1 + b->b, b->k, LAND_TB);
     rc_pump_reset(&b->pump, b->energy);
     b->fault = b->abort_pending ? RC_FAULT_NONE : b->fault;
     b->abort_pending = false;
+    b->rico_open = b->js.dth1 > 0.0f;
     enter(b, RC_PHASE_SWING);
 }
 
@@ -813,6 +924,9 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         else if (b->landing && b->t - b->t_land > LAND_TIME_MAX) /* the landing's torque is not acting */
             ev |= raise_fault(b, RC_FAULT_SATURATION, plan);
     }
+
+    if (b->rico_open && !b->air && b->impact_hold == 0 && b->js.dth1 <= 0.0f)
+        b->rico_open = false;   /* the swing after the catch turned back: no take-off on the way */
 
     switch (b->phase) {
     case RC_PHASE_HANG:
@@ -849,6 +963,20 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
                 break;
             }
             start_leap(b, plan, b->checked_barrier);
+            if (rico_may_enter(b)) {   /* the take-off on the way: from this tick */
+                float phi, dphi, ddphi;
+                rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
+                start_blend(b, phi, dphi, BLEND_TB);
+                b->acc_hang.on = false;
+                enter(b, RC_PHASE_TAKEOFF);
+                tau = takeoff_torque(b);
+                break;
+            }
+            if (b->leap.flags & RC_PLAN_FLAG_ON_THE_WAY) {   /* too late for it: not flown, the host's turn */
+                ev |= rico_give_up(b);
+                tau = swing_torque(b, 0.0f, b->e_top);
+                break;
+            }
             tau = swing_torque(b, b->e_start, b->e_cap);
             break;
         } else {
@@ -887,13 +1015,23 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         }
         if (sane)
             takeoff_acc(b, in);
+        if (b->rico && (b->to_start_due || b->to_start.state == RC_TO_START_RUNNING))
+            start_energy_tick(b);   /* the pass the steering reads */
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
             release(b, in); /* a valid armed plan, checked just above */
             grip_hold = false;
             tau = rc_flight_torque(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, 0.0f, &b->gains);
             break;
         }
-        if (b->js.dth1 <= 0.0f && b->t - b->t_phase > STALL_TIME) { /* stalled: pump again, try next swing */
+        const bool steer_ok = !b->rico || rico_steer(b);
+        if (b->rico && (!steer_ok || b->js.dth1 <= 0.0f)) {
+            /* a take-off on the way heading off the plan's release (or stalled): not flown, the host's turn */
+            ev |= rico_give_up(b);
+            tau = swing_torque(b, 0.0f, b->e_top);
+            break;
+        }
+        if (b->js.dth1 <= 0.0f && b->t - b->t_phase > STALL_TIME) {
+            /* stalled: pump again, try next swing */
             start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);
             rc_pump_reset(&b->pump, b->energy);
             enter(b, RC_PHASE_PUMP);
@@ -910,7 +1048,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->phase == RC_PHASE_CATCH && in->grip_on_bar[free_grip]) {
             b->correction = fabsf(b->flight.df) + fabsf(b->flight.bp);
             caught(b, in);
-            ev |= RC_EV_LEAP_DONE;
+            ev |= RC_EV_LEAP_DONE | RC_EV_CAUGHT;
             tau = swing_torque(b, 0.0f, b->e_top);
             grip_hold = true;
             break;

@@ -90,7 +90,7 @@ void rc_plan_check_begin(rc_plan_check_t *ck, const uint8_t *buf, size_t len)
     ck->n_takeoff = (uint8_t)n_to;
     ck->n_flight = (uint8_t)n_fl;
     ck->range = rd_u32(buf + OFF_ID) == 0u || n_to < 2u || n_to > RC_PLAN_TABLE_MAX || n_fl < 2u ||
-                n_fl > RC_PLAN_TABLE_MAX || (buf[OFF_FLAGS] & ~RC_PLAN_FLAG_C1) != 0u || buf[OFF_RESERVED] != 0u;
+                n_fl > RC_PLAN_TABLE_MAX || (buf[OFF_FLAGS] & ~(RC_PLAN_FLAG_C1 | RC_PLAN_FLAG_ON_THE_WAY)) != 0u || buf[OFF_RESERVED] != 0u;
     ck->result = RC_OK;
     ck->done = false;
 }

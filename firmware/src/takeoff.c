@@ -56,15 +56,31 @@ static bool to_start_terms(const rc_dyn_t *d, const rc_table_t *tab, float th, f
 void rc_to_start_begin(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, float th10, float dth10,
                        float th_lo, unsigned n)
 {
+    if (n > RC_TO_START_REC - 1u)
+        n = RC_TO_START_REC - 1u;
     s->th = th10;
+    s->th10 = th10;
     s->lo = th_lo;
     s->h = n > 0u && th10 > th_lo ? (th10 - th_lo) / (float)n : 0.0f;
     s->R = 0.0f;
     s->I = 0.0f;
     s->z_rel = 0.5f * dth10 * dth10;
     s->th_start = th10;
+    s->found = false;
+    s->n_rec = 0u;
     s->state = s->h > 0.0f && dth10 > 0.0f && to_start_terms(d, tab, th10, &s->r, &s->f) ? RC_TO_START_RUNNING
                                                                                          : RC_TO_START_FAILED;
+    if (s->state == RC_TO_START_RUNNING) {
+        s->rec_R[0] = 0.0f;
+        s->rec_I[0] = 0.0f;
+        s->n_rec = 1u;
+    }
+}
+
+static rc_to_start_state_t pass_end(rc_to_start_t *s)
+{
+    s->state = s->found ? RC_TO_START_FOUND : RC_TO_START_FAILED;
+    return s->state;
 }
 
 rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, unsigned steps)
@@ -72,25 +88,44 @@ rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const 
     for (unsigned k = 0u; k < steps && s->state == RC_TO_START_RUNNING; k++) {
         const float th = s->th - s->h;
         float r, f;
-        if (!to_start_terms(d, tab, th, &r, &f)) {
-            s->state = RC_TO_START_FAILED;
-            break;
-        }
+        if (!to_start_terms(d, tab, th, &r, &f))
+            return pass_end(s);
         const float R = s->R + 0.5f * s->h * (s->r + r);   /* trapezoids */
         f *= rc_expf(-R);
         const float I = s->I + 0.5f * s->h * (s->f + f);
-        if (I >= s->z_rel && s->I < s->z_rel) {   /* the start: between th and this step, linearly */
+        if (!s->found && I >= s->z_rel && s->I < s->z_rel) {   /* the start: between th and this step, linearly */
             s->th_start = s->th - s->h * (s->z_rel - s->I) / (I - s->I);
-            s->state = RC_TO_START_FOUND;
-            break;
+            s->found = true;
         }
         s->th = th;
         s->R = R;
         s->I = I;
         s->r = r;
         s->f = f;
-        if (th <= s->lo)
-            s->state = RC_TO_START_FAILED;
+        if (s->n_rec < RC_TO_START_REC) {
+            s->rec_R[s->n_rec] = R;
+            s->rec_I[s->n_rec] = I;
+            s->n_rec++;
+        }
+        if (th <= s->lo + 0.5f * s->h)
+            return pass_end(s);
     }
     return s->state;
+}
+
+bool rc_to_start_release_z(const rc_to_start_t *s, float th, float z, float *z_rel)
+{
+    if (s->n_rec < 2u || !(s->h > 0.0f))
+        return false;
+    const float u = (s->th10 - th) / s->h;
+    if (!(u >= 0.0f && u <= (float)(s->n_rec - 1u)))
+        return false;
+    unsigned i = (unsigned)u;
+    if (i > s->n_rec - 2u)
+        i = s->n_rec - 2u;
+    const float w = u - (float)i;
+    const float R = s->rec_R[i] + w * (s->rec_R[i + 1u] - s->rec_R[i]);
+    const float I = s->rec_I[i] + w * (s->rec_I[i + 1u] - s->rec_I[i]);
+    *z_rel = z * rc_expf(-R) + I;
+    return true;
 }

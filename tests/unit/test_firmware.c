@@ -169,9 +169,11 @@ static void test_arm_refuses_a_plan_the_behaviour_cannot_fly(void **state)
 }
 
 /* The real path: the planner's 2.6 m leap (the plan inside the PIL recording, tests/pil/leap_inputs.bin, made by
- * `ricochet takeoff`) flown closed loop on the reduced-model plant. In take-off and in flight every load and arm
- * is refused with RC_ERR_PHASE and the store stays byte for byte the same; the catch disarms the plan. */
-static void test_plans_refused_in_the_air_and_disarmed_by_the_catch(void **state)
+ * `ricochet takeoff`) flown closed loop on the reduced-model plant. In take-off and in flight an arm is refused
+ * with RC_ERR_PHASE; the other stored plan is queued for the next bar (rc_fw_arm_next) on the take-off's first
+ * tick, and from then every load is refused (its slot is the queued plan's) with the store byte for byte the same;
+ * the catch disarms the leap's plan and arms the queued one on its tick. */
+static void test_in_the_air_plans_wait_and_the_catch_arms_the_queued_one(void **state)
 {
     (void)state;
     static uint8_t rec[24 + RC_PLAN_MAX_BYTES];
@@ -198,7 +200,8 @@ static void test_plans_refused_in_the_air_and_disarmed_by_the_catch(void **state
     rc_outputs_t out;
     memset(&in, 0, sizeof in);
     int refused[8] = {0};
-    bool caught_and_disarmed = false;
+    bool caught_and_disarmed = false, queued = false;
+    assert_int_equal(rc_fw_arm_next(&fw, 99), RC_ERR_PHASE);   /* hanging: nothing to queue behind */
     for (long k = 0; k < 30000 && !caught_and_disarmed; k++) {
         sim_sensors(&sim, &in);
         in.t = 1e-3f * (float)k;
@@ -207,6 +210,12 @@ static void test_plans_refused_in_the_air_and_disarmed_by_the_catch(void **state
         assert_true(fabsf(out.tau) <= (float)RC_ROBOT_TAU_MAX);
         const rc_phase_t ph = rc_fw_phase(&fw);
         assert_int_not_equal(ph, RC_PHASE_FAULT);
+        if (ph == RC_PHASE_TAKEOFF && !queued) {
+            assert_int_equal(rc_fw_arm_next(&fw, leap.plan_id), RC_ERR_PHASE);   /* (the leap's own) */
+            assert_int_equal(rc_fw_arm_next(&fw, 98), RC_ERR_NO_PLAN);
+            assert_int_equal(rc_fw_arm_next(&fw, 99), RC_OK);
+            queued = true;
+        }
         if (ph == RC_PHASE_TAKEOFF || ph == RC_PHASE_FLIGHT) {
             memcpy(&before, &fw.plans, sizeof before);
             const size_t len = make(100);
@@ -217,9 +226,12 @@ static void test_plans_refused_in_the_air_and_disarmed_by_the_catch(void **state
             assert_int_equal(fw.tel.armed_plan_id, leap.plan_id);
             refused[ph]++;
         }
-        if (sim.catches == 1 && ph == RC_PHASE_SWING) {
-            assert_null(rc_plan_store_armed(&fw.plans));  /* RC_EV_LEAP_DONE disarmed it */
-            assert_int_equal(fw.tel.armed_plan_id, 0);
+        if (sim.catches == 1 && ph != RC_PHASE_FLIGHT && ph != RC_PHASE_CATCH) {
+            /* RC_EV_LEAP_DONE disarmed the leap's plan, RC_EV_CAUGHT armed the queued one, on the catch's tick */
+            assert_non_null(rc_plan_store_armed(&fw.plans));
+            assert_int_equal(rc_plan_store_armed(&fw.plans)->plan_id, 99u);
+            assert_int_equal(fw.tel.armed_plan_id, 99u);
+            assert_int_equal(fw.next_id, 0u);
             caught_and_disarmed = true;
         }
         sim_step(&sim, &out, 1e-3, 4);
@@ -228,10 +240,10 @@ static void test_plans_refused_in_the_air_and_disarmed_by_the_catch(void **state
                   refused[RC_PHASE_FLIGHT]);
     assert_true(refused[RC_PHASE_TAKEOFF] > 100 && refused[RC_PHASE_FLIGHT] > 100);
     assert_true(caught_and_disarmed);
-    /* on the new bar both stored plans are there again to arm, and new plans load */
-    assert_int_equal(rc_fw_arm(&fw, 99), RC_OK);
+    /* on the new bar new plans load again (into the slot of the leap flown) */
     const size_t len = make(101);
     assert_int_equal(rc_fw_load_plan(&fw, buf, len, NULL, NULL), RC_OK);
+    assert_int_equal(rc_plan_store_armed(&fw.plans)->plan_id, 99u);
 }
 
 static void test_abort_disarms(void **state)
@@ -280,7 +292,7 @@ int main(void)
         cmocka_unit_test(test_load_then_arm_by_id),
         cmocka_unit_test(test_corrupt_plan_over_the_api_keeps_the_armed_one),
         cmocka_unit_test(test_arm_refuses_a_plan_the_behaviour_cannot_fly),
-        cmocka_unit_test(test_plans_refused_in_the_air_and_disarmed_by_the_catch),
+        cmocka_unit_test(test_in_the_air_plans_wait_and_the_catch_arms_the_queued_one),
         cmocka_unit_test(test_abort_disarms),
         cmocka_unit_test(test_step_bounds),
     };

@@ -212,9 +212,9 @@ static void test_two_leaps_bar_to_bar(void **st)
     assert_true(rc_phase_can_load(&L.beh));
     assert_true(run_until(&L, RC_PHASE_TAKEOFF, 40000));
     const double pump_s = (L.tick - t_arm) * 1e-3;
-    assert_false(rc_phase_can_load(&L.beh));
+    assert_true(rc_phase_can_load(&L.beh));   /* (the next plan arrives during a take-off on the way) */
     assert_true(run_until(&L, RC_PHASE_FLIGHT, 3000));
-    assert_false(rc_phase_can_load(&L.beh) || rc_phase_can_arm(&L.beh));
+    assert_false(rc_phase_can_load(&L.beh) || rc_phase_can_arm(&L.beh));   /* in flight */
     assert_true(L.sim.flying);
     printf("leap 1: pumped in %.2f s; release error (%.4f, %.4f, %.3f, %.3f)\n", pump_s,
            (double)L.tel.release_err[0], (double)L.tel.release_err[1], (double)L.tel.release_err[2],

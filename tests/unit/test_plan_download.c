@@ -393,31 +393,57 @@ static void test_stepped_check_equals_decode_at_every_budget(void **state)
     }
 }
 
-/* Take-off starts while the check runs: refused at the next tick, the store unchanged; as the synchronous path
- * refuses a plan in take-off. */
-static void test_check_overtaken_by_takeoff(void **state)
+/* A check overtaken by the flight pauses (the flight's ticks have no room for it) and goes on once the robot is
+ * on a bar again: the plan is stored and answered then, exactly as the synchronous door stores it; a container
+ * received in flight waits likewise. (A take-off on the way leaves the bar phases no time: the next plan arrives
+ * during the take-off and the flight.) In the take-off itself the check runs. */
+static void test_check_overtaken_by_flight(void **state)
 {
     (void)state;
     uint8_t buf[RC_PLAN_MAX_BYTES];
     const size_t len = base(1, buf);
     fresh(&fw_can);
     fresh(&fw_sync);
-    fw_sync.beh.phase = RC_PHASE_TAKEOFF;
+    fw_sync.beh.phase = RC_PHASE_FLIGHT;
     assert_int_equal(rc_fw_load_plan(&fw_sync, buf, len, NULL, NULL), RC_ERR_PHASE);
+    fw_sync.beh.phase = RC_PHASE_TAKEOFF;
+    assert_int_equal(rc_fw_load_plan(&fw_sync, buf, len, NULL, NULL), RC_OK);
     fw_sync.beh.phase = RC_PHASE_HANG;
     hold_phase = true;
+    /* overtaken mid-check: no answer while in flight, then the rest of the check after it */
     const rc_can_frame_t ff = first_frame(buf, len);
     tick(&ff, 1);
     send_cfs(buf, len, 6, 1);
     assert_true(fw_can.proto.checking);
     tick(NULL, 0);
     tick(NULL, 0);
-    fw_can.beh.phase = RC_PHASE_TAKEOFF;
-    tick(NULL, 0);
+    fw_can.beh.phase = RC_PHASE_FLIGHT;
     verdict_t v;
-    assert_int_equal(answer(&v), 1);
-    assert_int_equal(v.r, RC_ERR_PHASE);
+    for (int i = 0; i < 40; i++)
+        tick(NULL, 0);
+    assert_int_equal(answer(&v), 0);
+    assert_true(fw_can.proto.checking);
+    fw_can.beh.phase = RC_PHASE_SWING;
+    unsigned k = 0;
+    while (answer(&v) == 0 && k++ < 40)
+        tick(NULL, 0);
+    assert_int_equal(v.r, RC_OK);
     assert_false(fw_can.proto.checking);
+    assert_memory_equal(&fw_can.plans, &fw_sync.plans, sizeof fw_sync.plans);
+    /* received whole in flight: held unchecked until the catch */
+    fresh(&fw_can);
+    fw_can.beh.phase = RC_PHASE_FLIGHT;
+    tick(&ff, 1);
+    send_cfs(buf, len, 6, 1);
+    for (int i = 0; i < 20; i++)
+        tick(NULL, 0);
+    assert_true(fw_can.proto.check_waits);
+    assert_int_equal(answer(&v), 0);
+    fw_can.beh.phase = RC_PHASE_CATCH;
+    k = 0;
+    while (answer(&v) == 0 && k++ < 40)
+        tick(NULL, 0);
+    assert_int_equal(v.r, RC_OK);
     assert_memory_equal(&fw_can.plans, &fw_sync.plans, sizeof fw_sync.plans);
     hold_phase = false;
 }
@@ -495,7 +521,7 @@ int main(void)
         cmocka_unit_test(test_every_float_nan_inf_range_alike),
         cmocka_unit_test(test_integer_fields_and_precedence_alike),
         cmocka_unit_test(test_stepped_check_equals_decode_at_every_budget),
-        cmocka_unit_test(test_check_overtaken_by_takeoff),
+        cmocka_unit_test(test_check_overtaken_by_flight),
         cmocka_unit_test(test_armed_slot_never_written),
         cmocka_unit_test(test_new_download_during_check),
     };

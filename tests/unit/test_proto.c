@@ -289,29 +289,68 @@ static void test_bad_containers_rejected_with_reason(void **s)
     }
 }
 
-static void test_plan_during_flight_is_refused(void **s)
+/* In flight a download is held unchecked (no answer, the store unchanged) and checked once the robot is at its
+ * catch; in take-off it is checked at once. An ARM is refused off a bar (ERR_PHASE); ARM_NEXT queues a stored plan
+ * for the next bar during a leap, and is refused on a bar and for the leap's own plan. */
+static void test_plan_in_the_air_waits_and_arm_next_queues(void **s)
 {
     (void)s;
     armed_baseline();
     const uint32_t before = stored_ids();
-    const rc_phase_t held[] = { RC_PHASE_TAKEOFF, RC_PHASE_FLIGHT, RC_PHASE_CATCH };
-    for (unsigned i = 0; i < 3; i++) {
-        fw.beh.phase = (int)held[i];
-        const size_t len = make_plan(9);
-        const unsigned from = nlog;
-        assert_true(download(cont, len, direct));
-        expect_reject(from, RC_ERR_PHASE, 9);
-        const rc_can_frame_t *r = find(RC_MSG_PLAN_REJECT, from);
-        assert_int_equal(sig(r, RC_MSG_PLAN_REJECT, RC_PLAN_REJECT_PHASE), held[i]);
-        assert_int_equal(stored_ids(), before);
-        assert_int_equal(fw.beh.phase, (int)held[i]);
-        /* arming in flight is refused too */
-        const rc_can_frame_t c = command_frame(RC_OP_ARM, 3, 1);
-        const unsigned f2 = nlog;
-        direct(&c, 1);
-        assert_int_equal(sig(find(RC_MSG_CMD_ACK, f2), RC_MSG_CMD_ACK, RC_CMD_ACK_RESULT), RC_ERR_PHASE);
-        assert_int_equal(fw.beh.phase, (int)held[i]);
-    }
+    fw.beh.phase = RC_PHASE_FLIGHT;
+    size_t len = make_plan(9);
+    unsigned from = nlog;
+    assert_true(download(cont, len, direct));
+    for (int i = 0; i < 30; i++)
+        direct(NULL, 0);
+    assert_null(find(RC_MSG_PLAN_REJECT, from));
+    assert_null(find(RC_MSG_PLAN_ACK, from));
+    assert_int_equal(stored_ids(), before);
+    assert_true(fw.proto.check_waits);
+    const rc_can_frame_t c = command_frame(RC_OP_ARM, 3, 1);
+    unsigned f2 = nlog;
+    direct(&c, 1);
+    assert_int_equal(sig(find(RC_MSG_CMD_ACK, f2), RC_MSG_CMD_ACK, RC_CMD_ACK_RESULT), RC_ERR_PHASE);
+    fw.beh.phase = RC_PHASE_CATCH;   /* the catch: the held container is checked and stored */
+    for (int i = 0; i < 30; i++)
+        direct(NULL, 0);
+    const rc_can_frame_t *a = find(RC_MSG_PLAN_ACK, from);
+    assert_non_null(a);
+    assert_int_equal(sig(a, RC_MSG_PLAN_ACK, RC_PLAN_ACK_PLAN_ID), 9u);
+    assert_non_null(rc_plan_store_find(&fw.plans, 9u));
+    assert_int_equal(rc_plan_store_armed(&fw.plans)->plan_id, 1u);   /* the leap's plan stays armed */
+    /* ARM_NEXT: plan 9 queued behind the leap's plan 1; not plan 1 itself, not an unknown one */
+    const rc_can_frame_t n1 = command_frame(RC_OP_ARM_NEXT, 4, 1), n9 = command_frame(RC_OP_ARM_NEXT, 5, 9),
+                         n7 = command_frame(RC_OP_ARM_NEXT, 6, 7);
+    f2 = nlog;
+    direct(&n1, 1);
+    assert_int_equal(sig(find(RC_MSG_CMD_ACK, f2), RC_MSG_CMD_ACK, RC_CMD_ACK_RESULT), RC_ERR_PHASE);
+    f2 = nlog;
+    direct(&n7, 1);
+    assert_int_equal(sig(find(RC_MSG_CMD_ACK, f2), RC_MSG_CMD_ACK, RC_CMD_ACK_RESULT), RC_ERR_NO_PLAN);
+    f2 = nlog;
+    direct(&n9, 1);
+    assert_int_equal(sig(find(RC_MSG_CMD_ACK, f2), RC_MSG_CMD_ACK, RC_CMD_ACK_RESULT), RC_OK);
+    assert_int_equal(fw.next_id, 9u);
+    /* in take-off a download is checked at once, but not over the queued plan's slot: it waits */
+    fw.beh.phase = RC_PHASE_TAKEOFF;
+    len = make_plan(10);
+    from = nlog;
+    assert_true(download(cont, len, direct));
+    for (int i = 0; i < 30; i++)
+        direct(NULL, 0);
+    assert_null(find(RC_MSG_PLAN_ACK, from));
+    assert_non_null(rc_plan_store_find(&fw.plans, 9u));
+    fw.next_id = 0u;   /* (as the catch leaves it) */
+    for (int i = 0; i < 30; i++)
+        direct(NULL, 0);
+    assert_non_null(find(RC_MSG_PLAN_ACK, from));
+    assert_non_null(rc_plan_store_find(&fw.plans, 10u));
+    /* on a bar ARM_NEXT has nothing to queue behind */
+    fw.beh.phase = RC_PHASE_SWING;
+    f2 = nlog;
+    direct(&n9, 1);
+    assert_int_equal(sig(find(RC_MSG_CMD_ACK, f2), RC_MSG_CMD_ACK, RC_CMD_ACK_RESULT), RC_ERR_PHASE);
 }
 
 static void test_arm_without_plan(void **s)
@@ -562,7 +601,7 @@ int main(void)
         cmocka_unit_test_setup(test_download_acks_id_and_crc, setup),
         cmocka_unit_test_setup(test_node_id_offsets_every_frame, setup),
         cmocka_unit_test_setup(test_bad_containers_rejected_with_reason, setup),
-        cmocka_unit_test_setup(test_plan_during_flight_is_refused, setup),
+        cmocka_unit_test_setup(test_plan_in_the_air_waits_and_arm_next_queues, setup),
         cmocka_unit_test_setup(test_arm_without_plan, setup),
         cmocka_unit_test_setup(test_malformed_command_frames, setup),
         cmocka_unit_test_setup(test_unknown_ids_are_ignored_and_counted, setup),

@@ -140,6 +140,66 @@ static void test_off_robot_releases_at_the_plan_rate(void **state)
     }
 }
 
+/* The state of a swing on the table at theta1 = th_q, from rest at th_s (the same RK4 in double as release_rate):
+ * theta1' there, or -1 if it stalls first. */
+static double rate_at(const rc_model_t *m, const rc_table_t *tab, double th_s, double th_q)
+{
+    double th = th_s, w = 0.0;
+    const double h = 1e-4;
+    for (int k = 0; k < 200000; k++) {
+        const double k1t = w, k1w = accel(m, tab, th, w);
+        const double k2t = w + 0.5 * h * k1w, k2w = accel(m, tab, th + 0.5 * h * k1t, k2t);
+        const double k3t = w + 0.5 * h * k2w, k3w = accel(m, tab, th + 0.5 * h * k2t, k3t);
+        const double k4t = w + h * k3w, k4w = accel(m, tab, th + h * k3t, k4t);
+        const double th_n = th + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
+        const double w_n = w + h / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
+        if (th_n >= th_q)
+            return w + (th_q - th) / (th_n - th) * (w_n - w);
+        if (w_n < 0.0 && th_n > th_s + 0.1)
+            return -1.0;
+        th = th_n;
+        w = w_n;
+    }
+    return -1.0;
+}
+
+/* The release a moving swing heads for (rc_to_start_release_z, the take-off on the way's measure): along the
+ * table from the start found, the swing's theta1' at points on the way gives back the plan's release z within
+ * 0.3 %, and a swing 2 % faster or slower there reads above or below it; outside the pass's range there is no
+ * answer. */
+static void test_release_z_from_any_point_on_the_way(void **state)
+{
+    (void)state;
+    rc_model_t m;
+    rc_model_init(&m, false);
+    for (unsigned i = 0; i < N_PLANS; i++) {
+        const rc_table_t tab = to_table(i);
+        rc_to_start_t s;
+        rc_to_start_begin(&s, &m.hang, &tab, PLANS[i].theta10, PLANS[i].dtheta10, PLANS[i].theta1_to - 0.5f, STEPS);
+        while (rc_to_start_step(&s, &m.hang, &tab, 8u) == RC_TO_START_RUNNING) {
+        }
+        assert_int_equal(s.state, RC_TO_START_FOUND);
+        double worst = 0.0;
+        for (int j = 1; j <= 4; j++) {
+            const double q = (double)s.th_start + ((double)PLANS[i].theta10 - (double)s.th_start) * 0.2 * j;
+            const double w = rate_at(&m, &tab, s.th_start, q);
+            assert_true(w > 0.0);
+            float zr, zf, zs;
+            assert_true(rc_to_start_release_z(&s, (float)q, (float)(0.5 * w * w), &zr));
+            assert_true(rc_to_start_release_z(&s, (float)q, (float)(0.5 * 1.02 * 1.02 * w * w), &zf));
+            assert_true(rc_to_start_release_z(&s, (float)q, (float)(0.5 * 0.98 * 0.98 * w * w), &zs));
+            const double e = (double)(zr / s.z_rel) - 1.0;
+            worst = fabs(e) > worst ? fabs(e) : worst;
+            assert_true(zf > s.z_rel && zs < s.z_rel);
+        }
+        printf("plan %u: release z from points on the way within %.4f %%\n", i, 100.0 * worst);
+        assert_true(worst < 3e-3);
+        float z;
+        assert_false(rc_to_start_release_z(&s, PLANS[i].theta10 + 0.1f, 1.0f, &z));
+        assert_false(rc_to_start_release_z(&s, PLANS[i].theta1_to - 0.6f, 1.0f, &z));
+    }
+}
+
 /* A release rate the swing cannot reach from within the range: FAILED (the caller keeps the plan's energy),
  * with the range spent; a pass with no range fails at once. */
 static void test_unreachable_rate_fails(void **state)
@@ -165,6 +225,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_belief_starts_where_the_plan_does),
         cmocka_unit_test(test_off_robot_releases_at_the_plan_rate),
+        cmocka_unit_test(test_release_z_from_any_point_on_the_way),
         cmocka_unit_test(test_unreachable_rate_fails),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -37,7 +37,7 @@ enum { RC_HEARTBEAT_COUNTER, RC_HEARTBEAT_PROTO_VERSION, RC_HEARTBEAT_RX_ERRORS,
        RC_HEARTBEAT_TIME_MS };
 
 /* Command opcodes (DBC VAL_ 256 opcode). */
-enum { RC_OP_ARM = 1, RC_OP_ABORT = 2, RC_OP_PING = 3, RC_OP_GET_PLAN = 4 };
+enum { RC_OP_ARM = 1, RC_OP_ABORT = 2, RC_OP_PING = 3, RC_OP_GET_PLAN = 4, RC_OP_ARM_NEXT = 5 };
 
 typedef struct {
     const char *name;

@@ -27,20 +27,29 @@ void rc_table_eval(const rc_table_t *t, float x, float *y, float *dy, float *ddy
  * so one pass backwards from theta10 gives the release rate of every start: the start at which this robot
  * releases at the plan's theta10' is where the integral reaches the plan's z. Spread over ticks (the budget). */
 typedef enum { RC_TO_START_IDLE, RC_TO_START_RUNNING, RC_TO_START_FOUND, RC_TO_START_FAILED } rc_to_start_state_t;
+#define RC_TO_START_REC 321u  /* samples of the pass kept (its n + 1 at most): the release from any state on it */
 typedef struct {
     float th, lo, h;          /* the pass's present angle, its lowest, its step (> 0, taken downwards) */
+    float th10;               /* where it began */
     float R, I;               /* int_th^th10 2b/a, int_th^th10 (-c/a) W */
     float r, f;               /* 2b/a and (-c/a) W at th */
     float z_rel;              /* the plan's theta10'^2 / 2 */
     float th_start;           /* the answer (FOUND) */
+    bool found;               /* th_start is known (the pass goes on to th_lo, keeping R and I) */
+    unsigned n_rec;           /* R, I kept at th10 - k h for k < n_rec */
+    float rec_R[RC_TO_START_REC], rec_I[RC_TO_START_REC];
     rc_to_start_state_t state;
 } rc_to_start_t;
 /* A pass from the release (theta10, dtheta10 > 0) down to th_lo in n steps, on the hanging dynamics d along the
  * take-off table (one evaluation here, the steps in rc_to_start_step with the same d and tab). */
 void rc_to_start_begin(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, float th10, float dth10,
                        float th_lo, unsigned n);
-/* At most `steps` steps of the pass; returns the state. */
+/* At most `steps` steps of the pass; returns the state (FOUND or FAILED once it has reached th_lo or a point
+ * where the constrained inertia is not regular; FOUND if a start was met on the way). */
 rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, unsigned steps);
+/* The release z = theta10'^2 / 2 that a swing at th with z = theta1'^2 / 2 reaches along the table,
+ * z e^-R(th) + I(th) (R, I interpolated between the pass's samples); false where the pass has not been. */
+bool rc_to_start_release_z(const rc_to_start_t *s, float th, float z, float *z_rel);
 
 /* ---- partial feedback linearisation on y = theta2 - phi(theta1) - off(t) ---- */
 typedef struct {

@@ -71,6 +71,13 @@ rc_result_t rc_fw_load_plan_begin(rc_fw_t *fw, rc_plan_check_t *ck, const uint8_
 rc_result_t rc_fw_load_plan_finish(rc_fw_t *fw, const rc_plan_check_t *ck, const uint8_t *buf, uint32_t *plan_id,
                                    uint32_t *crc);
 rc_result_t rc_fw_arm(rc_fw_t *fw, uint32_t plan_id);
+/* During a leap (its plan armed, not hanging or swinging, no fault): a stored plan queued for the bar the leap
+ * catches, armed on the catch's tick when the robot there can fly it (the latest queued; dropped if the leap ends
+ * another way). RC_ERR_PHASE on a bar: a plan for this bar is armed with rc_fw_arm. */
+rc_result_t rc_fw_arm_next(rc_fw_t *fw, uint32_t plan_id);
+/* A plan download's check may run now: not in flight, and no plan queued for the next bar (its slot is the one a
+ * load writes); else the received container waits (rc_proto). */
+bool rc_fw_can_load(const rc_fw_t *fw);
 rc_result_t rc_fw_abort(rc_fw_t *fw);
 
 rc_phase_t rc_fw_phase(const rc_fw_t *fw);

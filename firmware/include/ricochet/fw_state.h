@@ -13,6 +13,7 @@ typedef struct rc_fw {
     rc_behaviour_t beh;
     rc_proto_t proto;
     rc_telemetry_t tel;
+    uint32_t next_id;         /* a plan armed during a leap, for the bar it catches (0: none) */
 } rc_fw_t;
 
 #endif

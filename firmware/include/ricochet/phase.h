@@ -73,6 +73,15 @@ typedef struct {
     rc_to_start_t to_start;   /* the pass that finds e_start for the model flown (takeoff.c) */
     bool to_start_due;        /* a pass is to begin (a new leap or a new model) */
     bool to_start_known;      /* a pass has ended since the leap began (e_start is the robot flown's or stays) */
+    /* the take-off entered on a forward swing (after a catch: the paper's landing posture is the next take-off
+     * posture): the release the swing is heading for (the pass's R, I) steered by an offset on the table */
+    bool rico_open;           /* the swing since the last catch has not turned back yet: one take-off on the way
+                               * may be tried on it */
+    bool rico;                /* this take-off was entered on the way (phase.c, rico_*) */
+    bool rico_checked;        /* ... and its error was checked at the end of the steering */
+    uint16_t rico_given_up;   /* take-offs on the way not flown (entered too late, or off their release) */
+    float rico_off, rico_doff, rico_ddoff; /* rad, /s, /s^2: the steering offset (second order behind its command) */
+    float rico_err;           /* the release's z = theta10'^2 / 2 it heads for, relative to the plan's, less 1 */
     float t;                  /* time of this tick (the port's clock) */
     float t_phase;            /* when the present phase began */
     float blend_y0, blend_dy0, blend_t0, blend_tb; /* C1 handover offset on the swing constraint */
@@ -109,6 +118,7 @@ typedef struct {
 
 /* Events the phase machine reports to its caller from one step. */
 #define RC_EV_LEAP_DONE 0x01u  /* the armed plan has been used (caught or faulted): the store disarms it */
+#define RC_EV_CAUGHT 0x02u     /* ... by a catch: a plan queued for the next bar is armed (rc_fw_arm) */
 
 void rc_phase_init(rc_behaviour_t *b, float period, float catch_tol, float sat_time_max);
 /* One tick. plan: the armed plan or NULL. Writes out->tau and out->grip_close, fills tel; returns RC_EV_* bits. */

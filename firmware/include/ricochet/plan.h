@@ -13,6 +13,7 @@
 #define RC_PLAN_HEADER_BYTES 80u
 #define RC_PLAN_MAX_BYTES (RC_PLAN_HEADER_BYTES + 8u * 2u * RC_PLAN_TABLE_MAX + 4u)
 #define RC_PLAN_FLAG_C1 0x01u
+#define RC_PLAN_FLAG_ON_THE_WAY 0x02u /* the take-off starts at the catch before it (phase.c rico_*) */
 
 /* A decoded, validated plan: the container's fields in order. */
 typedef struct {

@@ -52,6 +52,7 @@ typedef struct {
     rc_plan_check_t check;
     bool checking;
     bool check_fresh;             /* started this tick: the sweep begins at the next one */
+    bool check_waits;             /* received while no check may run (rc_fw_can_load): held until one may */
     uint16_t check_len;
     rc_can_frame_t queue[RC_PROTO_QUEUE];
     uint8_t q_head, q_n;

@@ -6,7 +6,7 @@
 #define U8(n, start) { n, start, 8, false, 1.0f, 0.0f, 0.0f, 255.0f }
 
 static const rc_can_sig_t command[] = {
-    { "opcode", 0, 8, false, 1.0f, 0.0f, 1.0f, 4.0f },
+    { "opcode", 0, 8, false, 1.0f, 0.0f, 1.0f, 5.0f },
     { "seq", 8, 8, false, 1.0f, 0.0f, 0.0f, 255.0f },
     { "plan_id", 16, 32, false, 1.0f, 0.0f, 0.0f, 4294967295.0f },
     { "reserved", 48, 16, false, 1.0f, 0.0f, 0.0f, 0.0f },

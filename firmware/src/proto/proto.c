@@ -128,6 +128,10 @@ static void command(rc_proto_t *p, struct rc_fw *fw, const rc_can_frame_t *f, fl
         r = rc_fw_arm(fw, plan_id);
         cmd_ack(p, fw, op, seq, r, plan_id);
         return;
+    case RC_OP_ARM_NEXT:
+        r = rc_fw_arm_next(fw, plan_id);
+        cmd_ack(p, fw, op, seq, r, plan_id);
+        return;
     case RC_OP_ABORT:
         r = rc_fw_abort(fw);
         break;
@@ -183,10 +187,11 @@ static bool plan_try_finish(rc_proto_t *p, struct rc_fw *fw)
 
 static void isotp_frame(rc_proto_t *p, struct rc_fw *fw, const rc_can_frame_t *f, float t)
 {
-    if (p->checking && f->dlc >= 1u && (f->data[0] >> 4) <= 1u) {
+    if ((p->checking || p->check_waits) && f->dlc >= 1u && (f->data[0] >> 4) <= 1u) {
         /* A single or first frame would be received over the container under check: that one is dropped,
          * unstored, and answered, before the new message starts (ISO 15765-2: the new message wins). */
         p->checking = false;
+        p->check_waits = false;
         plan_reject(p, fw, RC_ERR_BUSY, p->check_len, p->check_len);
     }
     const uint16_t had = p->tp.rx_got;
@@ -195,6 +200,10 @@ static void isotp_frame(rc_proto_t *p, struct rc_fw *fw, const rc_can_frame_t *f
     switch (e.kind) {
     case RC_ISOTP_EV_RX_DONE: {
         p->check_len = e.len;
+        if (!rc_fw_can_load(fw)) {   /* in flight, or a plan queued for the next bar: the check waits */
+            p->check_waits = true;
+            return;
+        }
         const rc_result_t r = rc_fw_load_plan_begin(fw, &p->check, p->buf[p->rx_idx], e.len);
         if (r != RC_OK) {
             plan_reject(p, fw, r, e.len, e.len);
@@ -311,13 +320,28 @@ static void stream_slow(rc_proto_t *p, const struct rc_fw *fw, float t, rc_outpu
 }
 
 /* The plan check's share of this tick: a sweep of RC_PROTO_PLAN_CHECK_BYTES, or, once swept, the store and the
- * answer (a tick of their own: filling the slot costs about as much as a sweep). Each tick first asks whether
- * the phase still allows a load, so a check overtaken by take-off ends at once (RC_ERR_PHASE) and costs the
- * flight nothing. No sweep in the tick that received the last frames: it has paid for up to RC_CAN_RX_MAX. */
+ * answer (a tick of their own: filling the slot costs about as much as a sweep). Each tick first asks whether a
+ * check may run (rc_fw_can_load: not in flight, no plan queued for the next bar): a check overtaken by the flight
+ * pauses and costs it nothing, and goes on after the catch. No sweep in the tick that received the last frames: it
+ * has paid for up to RC_CAN_RX_MAX. */
 static void plan_check_tick(rc_proto_t *p, struct rc_fw *fw)
 {
-    if (!p->checking)
+    if (p->check_waits) {   /* a container received while no check could run: its check begins once one may */
+        if (!rc_fw_can_load(fw))
+            return;
+        p->check_waits = false;
+        const rc_result_t r = rc_fw_load_plan_begin(fw, &p->check, p->buf[p->rx_idx], p->check_len);
+        if (r != RC_OK) {
+            plan_reject(p, fw, r, p->check_len, p->check_len);
+            return;
+        }
+        p->checking = true;
+        if (rc_plan_check_step(&p->check, p->buf[p->rx_idx], 0u))
+            (void)plan_try_finish(p, fw);
         return;
+    }
+    if (!p->checking || !rc_fw_can_load(fw))
+        return;   /* (a check overtaken by the flight pauses, and goes on after the catch) */
     if (p->check_fresh) {
         p->check_fresh = false;
         return;

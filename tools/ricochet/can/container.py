@@ -18,6 +18,7 @@ VERSION = 1
 HEADER_BYTES = 80
 TABLE_MAX = 64
 FLAG_C1 = 0x01
+FLAG_ON_THE_WAY = 0x02   # the take-off starts at the catch before it, on its forward swing
 
 _HEAD = struct.Struct("<IHHIBBBB")          # magic, version, length, plan_id, n_takeoff, n_flight, flags, reserved
 _FLOAT_FIELDS = ("d", "h", "k", "b", "e_pump", "theta1_to", "theta10", "theta20", "dtheta10", "dtheta20",
@@ -56,8 +57,9 @@ def _check_values(vals, tables, flags, reserved, plan_id, robot):
     """Every rule after the framing: the same checks for encode (before packing) and decode (after CRC)."""
     if plan_id == 0:
         raise ContainerError("plan_id", "must be != 0")
-    if flags & ~FLAG_C1:
-        raise ContainerError("flags", f"0x{flags:02x}: only bit 0 (C1 flight profile) is defined")
+    if flags & ~(FLAG_C1 | FLAG_ON_THE_WAY):
+        raise ContainerError("flags", f"0x{flags:02x}: only bits 0 (C1 flight profile) and 1 (take-off on the way) "
+                                      f"are defined")
     if reserved != 0:
         raise ContainerError("reserved", f"{reserved}: must be 0")
     for name, (lo, hi) in _ranges(robot).items():

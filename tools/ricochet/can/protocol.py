@@ -12,7 +12,7 @@ from pathlib import Path
 
 DBC_FILE = Path(__file__).resolve().parents[3] / "firmware" / "config" / "ricochet.dbc"
 NODE_MAX = 15
-OPCODES = {"ARM": 1, "ABORT": 2, "PING": 3, "GET_PLAN": 4}
+OPCODES = {"ARM": 1, "ABORT": 2, "PING": 3, "GET_PLAN": 4, "ARM_NEXT": 5}
 PHASES = ("HANG", "PUMP", "TAKEOFF", "FLIGHT", "CATCH", "SWING", "FAULT")
 ISOTP_TX = "IsoTpToRobot"     # host -> robot
 ISOTP_RX = "IsoTpFromRobot"   # robot -> host
@@ -215,6 +215,10 @@ class Robot:
 
     def arm(self, plan_id, timeout=1.0):
         return self.command("ARM", plan_id, timeout)
+
+    def arm_next(self, plan_id, timeout=1.0):
+        """During a leap: the stored plan armed by the robot itself at the catch, for the bar it catches."""
+        return self.command("ARM_NEXT", plan_id, timeout)
 
     def abort(self, timeout=1.0):
         return self.command("ABORT", 0, timeout)

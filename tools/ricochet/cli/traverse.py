@@ -42,6 +42,11 @@ DEFAULT_DWELL = 0.0
 PLAN_ID_BASE = 0x7A000000   # plan ids: base + leap number (1-based), distinct per leap, same on every run
 REPLAN_ID = 0x1000          # ... plus this for a leap planned again for the identified robot
 REFUSED_ID = 0x2000         # ... or this for one planned again, lower, after the robot refused it (ERR_RANGE)
+FALLBACK_ID = 0x4000        # ... or this for the take-off from a back extreme of a leap planned to take off on the
+#                             way, armed when the robot gives that one back unflown (phase.c rico_give_up)
+AFTER_ID = 0x8000           # ... or this for the leap after one flown from its fallback, planned again from that catch
+GIVE_UP_WAIT_S = 0.3        # robot seconds after an arm before a plan missing from the status, with the robot
+#                             swinging on the same bar, counts as given back (not a status from before the arm)
 # A plan the robot refuses to arm (ERR_RANGE: its model, with the mass its flight measured, puts the plan's pump
 # target above 0.97 of going over the bar, phase.c E_CAP_FRAC; the planner keeps 0.95 of the belief's barrier,
 # Margins.energy_frac) is made again below this fraction of the barrier: room for a barrier 5 % lower than the
@@ -76,6 +81,8 @@ def add_arguments(p):
                    help="planner processes with --no-chain (default 2)")
     p.add_argument("--no-chain", action="store_true",
                    help="plan each leap alone, not from the swing the previous catch leaves")
+    p.add_argument("--no-ricochet", action="store_true",
+                   help="take every leap off from a back extreme, none on the way from the swing a catch leaves")
     p.add_argument("--replan", action="store_true",
                    help="once the firmware flies its identified robot, plan each later leap again for it before "
                         "arming it (a plan it refuses for that robot is planned again either way)")
@@ -85,19 +92,34 @@ def add_arguments(p):
 
 # ---------------------------------------------------------------------------------------------------- planning
 def _plan_one(job):
-    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds). job = (index,
-    d, h) or (index, d, h, e_start): the swing level the leap's pump starts from."""
+    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds, fallback). job = (index,
+    d, h) or (index, d, h, e_start): the swing level the leap's pump starts from; or (index, d, h, e_start, start):
+    the state the previous catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; the
+    plan from e_start is its seed, and the leap's plan when there is none). fallback: (plan, container) of that plan
+    from e_start when the leap's plan takes off on the way (the robot may give that one back unflown), else None."""
     i, d, h = job[:3]
     e_start = job[3] if len(job) > 3 else None
+    start = job[4] if len(job) > 4 else None
     from ricochet.params import load
     from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
+    from ricochet.plan.ricochet import plan_ricochet
     t0 = time.perf_counter()
+    robot = load()
     try:
-        plan = plan_takeoff(d, h, robot=load(), e_start=e_start)
+        plan = plan_takeoff(d, h, robot=robot, e_start=e_start)
     except (InfeasibleCourse, ValueError) as e:
-        return i, None, None, str(e), time.perf_counter() - t0
+        return i, None, None, str(e), time.perf_counter() - t0, None
+    fallback = None
+    if start is not None:
+        try:
+            rico = plan_ricochet(d, h, start, robot=robot, seed=plan, search=False)
+            rico.e_start = e_start
+            fallback = (plan.to_json(), encode_container(plan.fields(), plan_id=PLAN_ID_BASE + FALLBACK_ID + i + 1))
+            plan = rico
+        except InfeasibleCourse:
+            pass   # the take-off from a back extreme: the robot swings a period more on this bar
     return i, plan.to_json(), encode_container(plan.fields(), plan_id=PLAN_ID_BASE + i + 1), None, \
-        time.perf_counter() - t0
+        time.perf_counter() - t0, fallback
 
 
 def _results(gaps, jobs):
@@ -122,29 +144,43 @@ def _results(gaps, jobs):
         yield _plan_one(j)
 
 
-def _chained(gaps):
+def _chained(gaps, ricochet=True, first=0, prev=None):
     """The leaps planned one after the other, each from the swing the previous catch leaves (the landing swing is
-    the next take-off): leap 1 from rest, leap i + 1 from ricochet.plan.catch's prediction of leap i's impact."""
+    the next take-off): leap 1 from rest, leap i + 1 from ricochet.plan.catch's prediction of leap i's impact; with
+    ricochet, a take-off on the way from that state when the catch leaves no landing to do (below e_wrap) and a
+    swing forwards to take off on. first, prev: from leap `first` on, after the plan `prev` of the leap before it
+    (the chain made again once a leap flies another plan than the one it was planned with)."""
     from ricochet.params import load
     from ricochet.plan import catch
-    robot, e_start = load(), 0.0
-    for i, (d, h) in enumerate(gaps):
-        res = _plan_one((i, d, h, e_start))
+    from ricochet.plan.ricochet import MIN_START_RATE
+    robot, e_start, start = load(), 0.0, None
+
+    def after(plan):
+        cs = catch.after_plan(robot, plan)
+        go = ricochet and cs.energy < catch.wrap_energy(robot) and cs.dtheta1 >= MIN_START_RATE
+        return catch.pump_start_level(robot, cs), cs.state() if go else None
+
+    if prev is not None:
+        e_start, start = after(prev)
+    for i in range(first, len(gaps)):
+        d, h = gaps[i]
+        res = _plan_one((i, d, h, e_start) + ((start,) if start is not None else ()))
         yield res
         if res[1] is None:
             return
-        e_start = catch.pump_start_level(robot, catch.after_plan(robot, res[1]))
+        e_start, start = after(res[1])
 
 
-def plan_course(course, jobs, say, chain=True):
-    """Plans the leaps in order of need; returns (plans, blobs, failure): the plans of the leaps before the first
+def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None):
+    """Plans the leaps in order of need; returns (plans, blobs, failure, fallbacks): the plans of the leaps before the first
     that cannot be planned, and failure = (index, reason) for that one (None when all were planned). chain: each
     leap planned for the swing level the previous one leaves (plan_takeoff's e_start), in order; else each alone
-    (in parallel over `jobs` processes)."""
+    (in parallel over `jobs` processes). fallbacks: per leap, (plan, container) of its take-off from a back extreme
+    when its plan takes off on the way, else None. first, prev: plan from leap `first` on, after plan `prev`."""
     gaps = course.gaps()
-    plans, blobs, failure = [], [], None
-    results = _chained(gaps) if chain else _results(gaps, jobs)
-    for i, plan, blob, reason, dt in results:
+    plans, blobs, failure, fallbacks = [], [], None, []
+    results = _chained(gaps, ricochet, first, prev) if chain else _results(gaps, jobs)
+    for i, plan, blob, reason, dt, fb in results:
         d, h = gaps[i]
         if plan is None:
             say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): cannot be planned: {reason}")
@@ -152,11 +188,15 @@ def plan_course(course, jobs, say, chain=True):
             results.close()   # the later leaps are not needed: the robot stops before this one
             break
         start = f" from {plan['e_start']:.1f} J" if plan.get("e_start") is not None else ""
-        say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): {plan['strategy']} take-off, pump{start} to "
-            f"{plan['e_pump']:.1f} J, flight {plan['tf']:.3f} s, peak {plan['peak_torque']:.1f} N m ({dt:.1f} s)")
+        how = (f"take-off on the way from the catch (theta1 {plan['start'][0]:+.2f} rad, {plan['start'][2]:.2f} "
+               f"rad/s; fallback pump to {plan['e_pump']:.1f} J)" if plan.get("start")
+               else f"{plan['strategy']} take-off, pump{start} to {plan['e_pump']:.1f} J")
+        say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): {how}, flight {plan['tf']:.3f} s, peak "
+            f"{plan['peak_torque']:.1f} N m ({dt:.1f} s)")
         plans.append(plan)
         blobs.append(blob)
-    return plans, blobs, failure
+        fallbacks.append(fb)
+    return plans, blobs, failure, fallbacks
 
 
 # ---------------------------------------------------------------------------------------------------- the run
@@ -204,9 +244,21 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False):
+    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, fallbacks=None,
+                 course=None, ricochet=True):
         self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
         self.gaps, self.replan = gaps, replan
+        # the plans flown (the report's), and per leap the take-off from a back extreme to arm when the robot gives a
+        # take-off on the way back unflown; then the later leaps are planned again after it (course, ricochet)
+        self.plans = plans if plans is not None else [None] * len(self.blobs)
+        self.fallbacks = list(fallbacks) if fallbacks else [None] * len(self.blobs)
+        self.course, self.ricochet = course, ricochet
+        self.fell_back = set()       # leaps whose take-off on the way the robot gave back
+        self.pending = {}            # leap -> (future, wall start): planned again after its predecessor's fallback
+        self.pool = None
+        self.t_armed = None          # robot time of the last arm
+        self.t_bar = 0.0             # robot time the robot came to its present bar (leaps_done changed)
+        self.seen_armed = set()      # leaps whose plan the status has shown armed
         self.ids = [PLAN_ID_BASE + i + 1 for i in range(len(blobs))]
         # the robot the firmware identified on bar 0 (TelIdent: A, C, P, Q, while its TelIdentFit says it flies
         # it): a plan made for the belief that it refuses for that robot is made again for it; with replan, every
@@ -269,6 +321,56 @@ class Follower:
                     + f" ({time.perf_counter() - t0:.2f} s)")
         return True
 
+    def _fall_back(self, i, why="the take-off on the way given back unflown"):
+        """Leap i's take-off on the way was given back unflown (phase.c rico_give_up: the swing passed before it
+        could start, or it headed off its release), or cannot be flown (the robot is on its bar before it could be
+        armed for the catch): its take-off from a back extreme goes in its place, and the next leap is planned again
+        after that one (its swing starts from that catch)."""
+        fb_plan, fb_blob = self.fallbacks[i]
+        self.fell_back.add(i)
+        self.seen_armed.discard(i)
+        self.plans[i], self.blobs[i] = fb_plan, fb_blob
+        self.ids[i] = PLAN_ID_BASE + FALLBACK_ID + i + 1
+        self.fallbacks[i] = None
+        self._event(f"plan {i + 1}: {why}; its take-off from a back extreme instead")
+        if self.course is not None and i + 1 < len(self.blobs):
+            # the next leap starts from this one's catch: planned again in another process while this one flies
+            # (its download waits for it); the later ones stand (a take-off on the way that no longer fits its
+            # catch is given back in turn)
+            self._replan_after(i, fb_plan)
+        self.loaded, self.armed = i, i   # download it, then arm it
+
+    def _replan_after(self, i, plan):
+        from ricochet.plan import catch
+        from ricochet.plan.ricochet import MIN_START_RATE
+        from ricochet.params import load
+        r = load()
+        cs = catch.after_plan(r, plan)
+        go = self.ricochet and cs.energy < catch.wrap_energy(r) and cs.dtheta1 >= MIN_START_RATE
+        d, h = self.course.gaps()[i + 1]
+        job = (i + 1, d, h, catch.pump_start_level(r, cs)) + ((cs.state(),) if go else ())
+        try:
+            if self.pool is None:
+                self.pool = ProcessPoolExecutor(max_workers=1)
+            self.pending[i + 1] = (self.pool.submit(_plan_one, job), time.perf_counter())
+        except OSError:   # no process pool here: plan it now
+            self.pending[i + 1] = (None, time.perf_counter())
+            self._replanned(i + 1, _plan_one(job))
+
+    def _replanned(self, j, res):
+        t0 = self.pending.pop(j)[1]
+        _, plan, blob, reason, _, fb = res
+        if plan is None:
+            self._event(f"plan {j + 1}: not made again ({reason}); the one made before stands")
+            return
+        from ricochet.plan.takeoff import encode_container
+        from ricochet.can import container
+        self.ids[j] = PLAN_ID_BASE + AFTER_ID + j + 1
+        f = container.decode(blob)
+        f["plan_id"] = self.ids[j]
+        self.plans[j], self.blobs[j], self.fallbacks[j] = plan, container.encode(f), fb
+        self._event(f"plan {j + 1} made again from the catch before it ({time.perf_counter() - t0:.2f} s)")
+
     def on_frame(self, name, s):
         if name == "Status":
             ph = PHASES[s["phase"]] if s["phase"] < len(PHASES) else str(s["phase"])
@@ -277,7 +379,11 @@ class Follower:
                 if ph == "SWING":
                     self.t_swing = self.t_robot
             self.phase, self.fault = ph, s["fault"]
+            if s["leaps_done"] != self.leaps_done:
+                self.t_bar = self.t_robot
             self.leaps_done, self.armed_id = s["leaps_done"], s["armed_plan_id"]
+            if self.leaps_done < len(self.ids) and self.armed_id == self.ids[self.leaps_done]:
+                self.seen_armed.add(self.leaps_done)
         elif name == "TelDrive":
             self.energy = s["energy"]
         elif name == "TelIdent" and self.leaps_done == 0:
@@ -293,14 +399,33 @@ class Follower:
         if self.failure:
             return
         n = len(self.blobs)
+        for j, (fut, _) in list(self.pending.items()):
+            if fut is not None and fut.done():
+                self._replanned(j, fut.result())
+            elif self.leaps_done >= j:   # the robot is on its bar already: the plan made before stands
+                fut.cancel()
+                del self.pending[j]
+                self._event(f"plan {j + 1}: not made again in time for its bar; the one made before stands")
+        # the take-off on the way of this bar's leap given back unflown: the status showed its plan armed and now
+        # shows none, on the same bar, swinging (or, given back in its first tick, none a while after the catch)
+        j = self.leaps_done
+        if (j < n and self.armed > j and self.fallbacks[j] is not None and self.armed_id == 0
+                and self.phase in ("SWING", "HANG")
+                and (j in self.seen_armed or self.t_robot - self.t_bar > GIVE_UP_WAIT_S)):
+            self._fall_back(j)
+            n = len(self.blobs)
         # an arm whose acknowledgement was lost: the robot's status shows the plan armed, or its leap flown (the
         # retried arm then met ERR_PHASE, and the traverse waited for an arm that had happened)
         while self.armed < self.loaded and (self.leaps_done > self.armed or self.armed_id == self.ids[self.armed]):
             self.armed += 1
             self._event(f"plan {self.armed} armed (the robot's status shows it; its acknowledgement was lost)")
-        # download plan i once plan i - 1 is armed (the firmware stores it beside the armed one), in a loadable phase
+        # download plan i once plan i - 1 is armed on its bar (the firmware stores it beside the armed one; a plan
+        # queued for the next bar holds its slot until the catch), not in flight (the firmware holds a container
+        # received then until the catch, with the leaps so short that is the common case)
         i = self.loaded
-        if i < n and self.armed == i and self.phase in ("HANG", "SWING", "PUMP"):
+        if i < n and i not in self.pending and self.armed == i and self.leaps_done >= i - 1 \
+                and self.phase != "FLIGHT" \
+                and (i == 0 or self.armed_id == self.ids[i - 1] or self.leaps_done >= i):
             try:
                 t0 = time.perf_counter()
                 got = self.robot.send_plan(self.blobs[i], timeout=2.0)
@@ -320,8 +445,29 @@ class Follower:
                 if not self._retry(i, "download of plan", e):
                     self.failure = (i, f"download of plan {i + 1} failed: {e}")
             return
-        # arm plan i on bar i, in a safe phase, after the dwell on a newly caught bar
+        # arm plan i during leap i - 1, queued for the bar it catches (the robot arms it at the catch: its swing is
+        # the take-off), when there is no dwell
         i = self.armed
+        if (0 < i < self.loaded and self.dwell == 0 and self.leaps_done == i - 1
+                and self.phase in ("PUMP", "TAKEOFF", "FLIGHT", "CATCH") and self.armed_id == self.ids[i - 1]):
+            try:
+                self.robot.arm_next(self.ids[i], timeout=2.0)
+                self.armed += 1
+                self.t_armed = self.t_robot
+                self._event(f"plan {i + 1} armed for bar {i} (at its catch)")
+            except CommandRefused as e:
+                if not any(r in str(e) for r in ("ERR_PHASE", "ERR_NO_PLAN")):
+                    self.failure = (i, f"the robot refused to queue plan {i + 1}: {e}")
+            except ProtocolError as e:
+                if not self._retry(i, "arming of plan", e):
+                    self.failure = (i, f"arming of plan {i + 1} failed: {e}")
+            return
+        # arm plan i on bar i, in a safe phase, after the dwell on a newly caught bar (a take-off on the way only at
+        # the catch: on the bar, its take-off from a back extreme)
+        if i < self.loaded and self.leaps_done == i and self.phase in ("HANG", "SWING") and i > 0 \
+                and self.fallbacks[i] is not None:
+            self._fall_back(i, "not armed by its catch")
+            return
         if i < self.loaded and self.leaps_done == i and self.phase in ("HANG", "SWING"):
             settled = self.phase == "HANG" or (self.t_swing is not None and self.t_robot - self.t_swing >= self.dwell)
             if i > 0 and not settled:
@@ -332,6 +478,7 @@ class Follower:
             try:
                 self.robot.arm(self.ids[i], timeout=2.0)
                 self.armed += 1
+                self.t_armed = self.t_robot
                 self._event(f"plan {i + 1} armed")
             except CommandRefused as e:
                 if "ERR_PHASE" in str(e):
@@ -379,7 +526,7 @@ def _stop(proc, sig=signal.SIGTERM, wait=5.0):
         proc.wait()
 
 
-def fly(course, blobs, flown_bars, out, args, progress):
+def fly(course, blobs, flown_bars, out, args, progress, plans=None, fallbacks=None):
     """Starts the SIL on the bus for the flyable bars, follows and commands it; returns a dict of what happened."""
     from ricochet.can import protocol
     protocol.database()   # load the DBC before the simulated clock starts
@@ -415,7 +562,8 @@ def fly(course, blobs, flown_bars, out, args, progress):
     try:
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
-            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan)
+            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans,
+                         fallbacks=fallbacks, course=course, ricochet=not args.no_ricochet)
             last_frame = time.monotonic()
             while proc.poll() is None:
                 got = False
@@ -437,7 +585,10 @@ def fly(course, blobs, flown_bars, out, args, progress):
                     f.failure = (min(f.armed, max(n - 1, 0)), f"no frame from the robot for {STALL_S:g} s")
                     break
             progress.done()
-            res.update(events=f.events, failure=f.failure, download_ms=f.download_ms,
+            if f.pool is not None:
+                f.pool.shutdown(wait=False, cancel_futures=True)
+            res.update(events=f.events, failure=f.failure, download_ms=f.download_ms, blobs=f.blobs,
+                       fell_back=sorted(f.fell_back),
                        telemetry={"leaps_done": f.leaps_done, "phase": f.phase, "fault": FAULTS[f.fault]
                                   if 0 <= f.fault < len(FAULTS) else str(f.fault), "armed": f.armed})
     finally:
@@ -484,7 +635,8 @@ def run(args):
     say(f"course {course.name}: {len(gaps)} leaps over {len(course.bars)} bars")
     say("planning:")
     t0 = time.monotonic()
-    plans, blobs, plan_failure = plan_course(course, args.jobs, say, chain=not args.no_chain)
+    plans, blobs, plan_failure, fallbacks = plan_course(course, args.jobs, say, chain=not args.no_chain,
+                                                         ricochet=not args.no_ricochet)
     plan_s = time.monotonic() - t0
     n_fly = len(blobs)
     # the containers as sent, to replay the run offline: ricochet-sil --course DIR/course.json --plan DIR/plans/...
@@ -496,10 +648,12 @@ def run(args):
     say(f"flying {n_fly} leap(s) in the SIL over CAN (paced at {args.realtime:g}x real time):")
     progress = Progress(n_fly, args.quiet)
     try:
-        res = fly(course, blobs, flown_bars, out, args, progress)
+        res = fly(course, blobs, flown_bars, out, args, progress, plans=plans, fallbacks=fallbacks)
     except (sil.SilError, busmod.BusSpecError, OSError) as e:
         print(f"ricochet traverse: {e}", file=sys.stderr)
         return EXIT_BUS
+    for i, blob in enumerate(res.get("blobs") or []):   # (a leap flown from its fallback: the container it flew)
+        (out / "plans" / f"leap{i + 1}.bin").write_bytes(blob)
     res.update(plan_s=plan_s, realtime=args.realtime, dwell=args.dwell)
     t0 = time.monotonic()
     summary = report.write(out, course, plans, plan_failure, res, animation=not args.no_animation)

@@ -257,8 +257,9 @@ def _cumulative_integral(f, h):
     return out
 
 
-def takeoff_exact(model, th, phi, dphi, ddphi):
-    """Ideal tracking of theta2 = phi(theta1) from rest at th[0] (the pump's back extreme); the grid is the
+def takeoff_exact(model, th, phi, dphi, ddphi, w0=0.0):
+    """Ideal tracking of theta2 = phi(theta1) from rest at th[0] (the pump's back extreme), or with
+    w = theta1'^2 / 2 = w0 there (a take-off entered on the way: the swing a catch leaves); the grid is the
     last axis (uniform), leading axes batch independent swings.
 
     On the constraint, (1) reads D theta1'' + C theta1'^2 + G = 0 with D = d11 + d12 phi',
@@ -276,7 +277,7 @@ def takeoff_exact(model, th, phi, dphi, ddphi):
     F = _cumulative_integral(a, hstep)
     eF = np.exp(F)
     Gi = _cumulative_integral(bb * eF, hstep)
-    w = -Gi / eF
+    w = (w0 - Gi) / eF
     ddth1 = -a * w - bb
     dd2 = ddphi * 2 * w + dphi * ddth1
     tau = (d12 * ddth1 + model.w2 * dd2 + model.w3 * s2 * 2 * np.maximum(w, 0) +
@@ -285,12 +286,12 @@ def takeoff_exact(model, th, phi, dphi, ddphi):
 
 
 def takeoff_time(th, w):
-    """Time from rest at th[0] to each grid point: integral of dtheta1/theta1' (the first interval,
-    where theta1' ~ sqrt(theta1 - th[0]), is integrated in closed form)."""
+    """Time from th[0] to each grid point: integral of dtheta1/theta1' (from rest the first interval, where
+    theta1' ~ sqrt(theta1 - th[0]), is integrated in closed form)."""
     v = np.sqrt(np.maximum(2 * w, 1e-300))
     t = np.empty_like(th)
     t[0] = 0.0
-    t[1] = 2 * (th[1] - th[0]) / v[1]
+    t[1] = 2 * (th[1] - th[0]) / (v[1] if w[0] <= 0 else v[0] + v[1])
     t[2:] = t[1] + np.cumsum(0.5 * (1 / v[2:] + 1 / v[1:-1]) * np.diff(th[1:]))
     return t
 
@@ -337,10 +338,11 @@ def _segment_cubics(x0, x1, y, m):
     return hs, out
 
 
-def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, flight_dt=None):
+def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, flight_dt=None, start=None):
     """Fly one plan in the reduced model the way the firmware does.
 
-    Take-off: from rest at the pump's back extreme theta1 = -A (A from plan['e_pump']) on the take-off table
+    Take-off: from rest at the pump's back extreme theta1 = -A (A from plan['e_pump']), or from start =
+    (theta1, theta1') on the table (a take-off entered on the way, after a catch), on the take-off table
     (Hermite), ideal tracking, RK4 with step dt. release='exact': at theta1 = theta10 (located inside the step);
     release='tick': at the first step ending past it (a firmware ticking every dt).
     Flight: theta2(t) from the flight table (or, with correct=True, the C1 profile re-planned by Newton from the
@@ -396,7 +398,7 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
         return (th1 + h_ / 6 * (dth1 + 2 * v2 + 2 * v3 + v4),
                 dth1 + h_ / 6 * (a1 + 2 * a2 + 2 * a3 + a4))
 
-    th1, dth1, t = -A, 0.0, 0.0
+    th1, dth1, t = (-A, 0.0, 0.0) if start is None else (float(start[0]), float(start[1]), 0.0)
     peak_to, max_rate_to, max_th2 = 0.0, 0.0, abs(b - k * A)
     result = {"A": A, "e_pump": plan["e_pump"]}
     while True:

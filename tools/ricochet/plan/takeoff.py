@@ -108,14 +108,19 @@ class TakeoffPlan:
     robust: bool = True      # the in-flight correction margins (Margins.tick_dtheta1 .. corr_step_miss) hold
     objective: float = 0.0   # the optimiser's objective at the plan (z + the energy term)
     e_start: float = None    # the swing level the plan was asked to start from (None: not given)
-    search: str = "full"     # "table": stage 2 from the warm-start table; "full": the multi-start search
+    search: str = "full"     # "table": stage 2 from the warm-start table; "full": the multi-start search;
+    #                          "ricochet": a take-off on the way (ricochet.plan.ricochet)
+    start: list = None       # the moving state on the bar the take-off starts from (a take-off on the way)
 
     def fields(self):
         """The plan container's fields (docs/plan-container.md)."""
         keys = ("d", "h", "k", "b", "e_pump", "theta1_to", "theta10", "theta20", "dtheta10", "dtheta20",
                 "theta1f", "theta2f", "tf", "v0", "beta0", "H0", "to_theta2", "to_slope", "fl_theta2",
                 "fl_dtheta2")
-        return {k: getattr(self, k) for k in keys}
+        out = {k: getattr(self, k) for k in keys}
+        if self.start is not None:
+            out["on_the_way"] = True   # (the container's flag bit 1)
+        return out
 
     def to_json(self):
         out = asdict(self)
@@ -154,6 +159,9 @@ class _Problem:
     def __init__(self, robot, d, h, k, b, degree, margins, n_grid=241, n_check=30, n_flight_check=24, n_fine=801):
         self.robot, self.m = robot, Model(robot)
         self.d, self.h, self.k, self.b = d, h, k, b
+        # the take-off shape's base line and its start's theta1'^2 / 2: the pump constraint from rest, or (a take-off
+        # entered on the way, plan_ricochet) the line through the state a catch leaves, moving
+        self.k_line, self.b_line, self.w0 = k, b, 0.0
         self.N = degree
         self.mg = margins
         self.s = np.linspace(0.0, 1.0, n_grid)
@@ -195,14 +203,14 @@ class _Problem:
             s, B, dB, ddB = self.s, self.B, self.dB, self.ddB
         L = th10 + A
         th = -A + L * s
-        phi = self.k * th + self.b + B @ c
-        dphi = self.k + (dB @ c) / L
+        phi = self.k_line * th + self.b_line + B @ c
+        dphi = self.k_line + (dB @ c) / L
         ddphi = (ddB @ c) / L ** 2
         return th, phi, dphi, ddphi
 
     def takeoff(self, A, th10, c, fine=False):
         th, phi, dphi, ddphi = self.shape(A, th10, c, fine)
-        w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi)
+        w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi, self.w0)
         return th, phi, dphi, ddphi, w, tau, D
 
     def release(self, A, th10, c):
@@ -247,10 +255,10 @@ class _Problem:
         th2f, tf, z = X[:, 2 + self.nc], X[:, 3 + self.nc], X[:, -1:]
         L = th10 + A
         th = -A + L * self.s
-        phi = self.k * th + self.b + c @ self.B.T
-        dphi = self.k + (c @ self.dB.T) / L
+        phi = self.k_line * th + self.b_line + c @ self.B.T
+        dphi = self.k_line + (c @ self.dB.T) / L
         ddphi = (c @ self.ddB.T) / L ** 2
-        w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi)
+        w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi, self.w0)
         v = np.sqrt(np.maximum(2 * w, 0.0))
         r1, r2, r3, r4 = th[:, -1], phi[:, -1], v[:, -1], dphi[:, -1] * v[:, -1]
         rx, ry, _, _ = leapsim.flight_end_arrays(self.m, r1, r2, r3, r4, self.d, self.h, th2f, tf)
@@ -331,6 +339,36 @@ class _Problem:
     def constraints(self, x):
         eq, ineq = self.constraints_batch(np.asarray(x, float)[None, :])
         return eq[0], ineq[0]
+
+    def table(self, A, th10, c, n):
+        """The take-off table's grid from theta1_to, its values and slopes: -A on a node, two nodes of the pump
+        constraint below it."""
+        below = 2
+        hstep = (th10 + A) / (n - 1 - below)
+        th1_to = -A - below * hstep
+        grid = th1_to + hstep * np.arange(n)
+        grid[-1] = th10
+        phi, dphi, _ = self.shape_at(grid, A, th10, c)
+        return th1_to, grid, phi, dphi
+
+    def shape_at(self, th, A, th10, c):
+        """phi, phi', phi'' at any theta1: the shape from -A, its base line below."""
+        L = th10 + A
+        s = np.clip((th + A) / L, 0.0, None)
+        B, dB, ddB = (b_[:, 2:] for b_ in bernstein(self.N, s))
+        on = s > 0
+        phi = self.k_line * th + self.b_line + np.where(on, B @ c, 0.0)
+        dphi = self.k_line + np.where(on, (dB @ c) / L, 0.0)
+        ddphi = np.where(on, (ddB @ c) / L ** 2, 0.0)
+        return phi, dphi, ddphi
+
+    def e_pump_of(self, A, th10, c, rel):
+        """The plan's pump energy: the back extreme -A on the pump constraint."""
+        return float(self.m.potential(-A, self.b - self.k * A))
+
+    def corrects(self, x, strategy, n_takeoff, n_flight):
+        """The in-flight correction confirmed in the reduced model (_corrects)."""
+        return _corrects(self, x, strategy, n_takeoff, n_flight)
 
     def objective(self, x):
         A, z = x[0], x[-1]
@@ -471,7 +509,7 @@ def _seed_shapes(prob):
             if th20 is None:
                 E, W = 0.0, 0.0
             else:
-                E, W = th20 - (prob.k * th10 + prob.b), (ratio - prob.k) * L
+                E, W = th20 - (prob.k_line * th10 + prob.b_line), (ratio - prob.k_line) * L
             g = (3 * E - W) * s ** 2 + (W - 2 * E) * s ** 3   # g(0) = g'(0) = 0, g(1) = E, dg/ds(1) = W
             seeds.append((name, A, th10, P @ g))
     return seeds
@@ -634,7 +672,7 @@ def _robust_stage(prob, x1, name, stage2):
             prev = viol
     finally:
         prob.backoff = 0.0
-    if xa is not None and _corrects(prob, xa, name, stage2["n_takeoff"], stage2["n_flight"]):
+    if xa is not None and prob.corrects(xa, name, stage2["n_takeoff"], stage2["n_flight"]):
         return xa
     return None
 
@@ -768,20 +806,7 @@ def _finish(prob, x, strategy, n_takeoff, n_flight):
     if sol is None:
         raise InfeasibleCourse("the optimiser's catch did not polish (Newton on theta2f, tf failed)")
     th2f, tf = sol[0], sol[1]
-    # take-off table: -A on a node, two nodes of the pump constraint below it
-    below = 2
-    hstep = (th10 + A) / (n_takeoff - 1 - below)
-    th1_to = -A - below * hstep
-    grid = th1_to + hstep * np.arange(n_takeoff)
-    grid[-1] = th10
-    s = np.clip((grid + A) / (th10 + A), 0.0, None)
-    Bt, dBt, _ = bernstein(prob.N, s)
-    extra = Bt[:, 2:] @ c
-    dextra = (dBt[:, 2:] @ c) / (th10 + A)
-    extra[s <= 0] = 0.0
-    dextra[s <= 0] = 0.0
-    to_y = prob.k * grid + prob.b + extra
-    to_m = prob.k + dextra
+    th1_to, grid, to_y, to_m = prob.table(A, th10, c, n_takeoff)
     _, fy, fdy = profiles.table({"tf": tf, "theta20": rel.th2, "theta2f": th2f, "dtheta20": rel.dth2}, n_flight, "c1")
     # figures
     th, phi, dphi, ddphi, w, tau, D = prob.takeoff(A, th10, c, fine=True)
@@ -795,7 +820,7 @@ def _finish(prob, x, strategy, n_takeoff, n_flight):
     vxf, vyf = vx, vy - m.g * tf
     vtx = vxf + m.alpha * math.cos(th1f) * dth1f + m.beta * math.cos(th1f + th2f) * dth1f
     vty = vyf + m.alpha * math.sin(th1f) * dth1f + m.beta * math.sin(th1f + th2f) * dth1f
-    e_pump = float(m.potential(-A, prob.b - prob.k * A))
+    e_pump = prob.e_pump_of(A, th10, c, rel)
     return TakeoffPlan(
         d=prob.d, h=prob.h, k=prob.k, b=prob.b, e_pump=e_pump, A=float(A), theta1_to=float(th1_to),
         theta10=float(th10), theta20=rel.th2, dtheta10=rel.dth1, dtheta20=rel.dth2, theta1f=float(th1f),
@@ -821,4 +846,5 @@ def _turns(th10, th1f):
 def encode_container(fields, plan_id=1, robot=None):
     """The plan container bytes for a plan's fields, flagged as the C1 flight profile."""
     from ricochet.can import container
-    return container.encode(dict(fields, plan_id=plan_id, flags=container.FLAG_C1), robot=robot)
+    flags = container.FLAG_C1 | (container.FLAG_ON_THE_WAY if fields.get("on_the_way") else 0)
+    return container.encode(dict(fields, plan_id=plan_id, flags=flags), robot=robot)
