@@ -47,12 +47,14 @@
 /* The take-off entered on a forward swing after a catch (rico_*): the plan's table reached from the swing the catch
  * left, its release's error (z = theta10'^2 / 2 from the present state along the table, rc_to_start_release_z)
  * steered out by an offset on the table until RICO_END before theta10 */
-#define RICO_PASS_STEPS 8u   /* steps per tick of the pass after a catch (the swing does not wait) */
+#define RICO_PASS_STEPS 4u   /* steps per tick of its pass (the swing does not wait; a step costs about 500
+                              * instructions, a take-off tick up to 6,750 without them) */
 #define RICO_BELOW 0.3f      /* rad: the pass reaches this far below the angle it starts at */
 #define RICO_ENTER_BEFORE 0.6f /* rad: entered at least this far before theta10 */
 #define RICO_FULL 0.5f       /* rad before theta10: the steering's full authority ends here */
 #define RICO_END 0.25f        /* ... and its last at this, where the error is checked */
-#define RICO_GO_ERR 0.03f    /* a release z further off than this at RICO_END: not flown */
+#define RICO_GO_ERR 0.06f    /* a release z further off than this at RICO_END: not flown */
+#define RICO_RELEASE_TOL 0.03f /* ... and at theta10 a theta1' this far (relative) off the plan's is not released */
 #define RICO_GAIN 4.0f       /* rad per unit of relative z error */
 #define RICO_AMAX 0.25f      /* rad: the steering's largest offset */
 #define RICO_W 30.0f         /* rad/s: its second-order filter's bandwidth (critically damped) */
@@ -732,18 +734,20 @@ static void start_energy_tick(rc_behaviour_t *b)
     const rc_dyn_t *d = &b->model[b->holding].hang;
     if (b->to_start_due) {
         b->to_start_due = false;
-        /* after a catch the pass also reaches below the swing's present angle (a take-off entered on the way) */
+        /* a take-off on the way needs the pass from its present angle only (it heads for the release, no start to
+         * find); else down to below the table's start */
         float lo = b->leap.theta1_to - TO_START_BELOW;
         const float span = b->leap.theta10 - lo;
-        if (b->leaps_done > 0u && b->js.th1 - RICO_BELOW < lo)
+        if (b->rico)
             lo = b->js.th1 - RICO_BELOW;
-        const float n = (float)TO_START_N * (b->leap.theta10 - lo) / span;   /* the same step */
+        /* the same step; twice it for a take-off on the way (its error is judged to 3 %, not a start to 0.1 %) */
+        const float n = (float)(b->rico ? TO_START_N / 2u : TO_START_N) * (b->leap.theta10 - lo) / span;
         rc_to_start_begin(&b->to_start, d, &b->to_tab, b->leap.theta10, b->leap.dtheta10, lo,
                           n < (float)(RC_TO_START_REC - 1u) ? (unsigned)n : RC_TO_START_REC - 1u);
         return;
     }
     const rc_to_start_state_t st =
-        rc_to_start_step(&b->to_start, d, &b->to_tab, b->leaps_done > 0u ? RICO_PASS_STEPS : TO_START_STEPS);
+        rc_to_start_step(&b->to_start, d, &b->to_tab, b->rico ? RICO_PASS_STEPS : TO_START_STEPS);
     if (st == RC_TO_START_FAILED)
         b->to_start_known = true;   /* (the target stays) */
     if (st != RC_TO_START_FOUND)
@@ -1018,6 +1022,13 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->rico && (b->to_start_due || b->to_start.state == RC_TO_START_RUNNING))
             start_energy_tick(b);   /* the pass the steering reads */
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
+            if (b->rico && fabsf(b->js.dth1 / b->leap.dtheta10 - 1.0f) > RICO_RELEASE_TOL) {
+                /* the whip after the steering's end went off the plan (a realistic robot's tracking at the
+                 * limit): not released, the host's turn (rico_give_up) */
+                ev |= rico_give_up(b);
+                tau = swing_torque(b, 0.0f, b->e_top);
+                break;
+            }
             release(b, in); /* a valid armed plan, checked just above */
             grip_hold = false;
             tau = rc_flight_torque(&b->flight, &b->model[b->holding], &b->fl_tab, &b->js, 0.0f, &b->gains);

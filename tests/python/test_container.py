@@ -48,7 +48,7 @@ def test_golden_vector(robot):
 
 @pytest.mark.parametrize("offset,value,field", [
     (0, struct.pack("<I", 0x12345678), "magic"), (4, struct.pack("<H", 2), "version"),
-    (8, struct.pack("<I", 0), "plan_id"), (14, b"\x02", "flags"), (15, b"\x01", "reserved"),
+    (8, struct.pack("<I", 0), "plan_id"), (14, b"\x04", "flags"), (15, b"\x01", "reserved"),
 ])
 def test_header_rules(fields, robot, offset, value, field):
     b = bytearray(C.encode(fields, robot))

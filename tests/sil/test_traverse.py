@@ -41,7 +41,10 @@ def test_three_leaps_caught_and_the_report(sil_bin, tmp_path):
         assert r["status"] == "caught"
         assert a["miss_mm"] <= 20.0 and a["catch_speed"] > 0 and a["flight_time_s"] > 0
         assert abs(a["flight_time_s"] - pl["flight_time_s"]) < 0.1
-        assert all(abs(x - y) < 0.2 for x, y in zip(a["release"], pl["release"]))
+        # a take-off on the way (the swing a catch leaves, the arm moving) releases with the shoulder's rate up to
+        # about 0.5 rad/s off; the in-flight correction takes it
+        tol = (0.2, 0.2, 0.2, 1.0) if pl["strategy"] == "ricochet" else (0.2,) * 4
+        assert all(abs(x - y) < t for x, y, t in zip(a["release"], pl["release"], tol)), (a["release"], pl)
         assert 0 < a["peak_torque"] <= 40.0 + 1e-6
         assert a["energy_at_release"] > a["energy_at_arm"]
     # continuous: each leap after the first was armed on the swing of the bar just caught (well above rest), at
@@ -116,7 +119,12 @@ def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
     found = {v["name"]: v for v in s["robot"]["values"]}
     assert found["jaw_time_b_s"]["plant"] == 0.0175
     assert 0.0175 <= found["jaw_time_b_s"]["identified"] <= 0.0185   # measured within a period above the truth
-    assert 0.0175 <= found["jaw_time_a_s"]["identified"] <= 0.0185   # gripper a, free after the first catch
+    # gripper a, free after the first catch: its jaws are timed while the robot pumps on bar 1; a take-off on the
+    # way leaves no pump there (the catch then closes on robot.json's time: control.md, "What is not done")
+    if s["leaps"][1]["planned"]["strategy"] == "ricochet":
+        assert found["jaw_time_a_s"]["identified"] is None
+    else:
+        assert 0.0175 <= found["jaw_time_a_s"]["identified"] <= 0.0185
     assert abs(found["imu_bias_rad"]["identified"] + 0.004) < 2e-4
     # "found" is the identification's own estimate (its last solve, on the pump of leap 3 from bar 2, gripper a),
     # "flown" the belief the firmware kept (id_apply is off); a trusted estimate is within 1 % of the plant

@@ -239,13 +239,16 @@ static void test_table_sizes_out_of_range(void **state)
 static void test_flags_and_reserved(void **state)
 {
     (void)state;
-    for (unsigned bit = 1; bit < 8; bit++) {
+    for (unsigned bit = 2; bit < 8; bit++) {   /* bits 0 (C1) and 1 (take-off on the way) are defined */
         const size_t len = make(7, 8, 8);
         buf[PB_FLAGS] = (uint8_t)(RC_PLAN_FLAG_C1 | (1u << bit));
         pb_seal(buf, len);
         assert_int_equal(decode(len), RC_ERR_RANGE);
     }
     size_t len = make(7, 8, 8);
+    buf[PB_FLAGS] = (uint8_t)(RC_PLAN_FLAG_C1 | RC_PLAN_FLAG_ON_THE_WAY);
+    pb_seal(buf, len);
+    assert_int_equal(decode(len), RC_OK);
     buf[PB_FLAGS] = 0;  /* half-sine profile: valid */
     pb_seal(buf, len);
     assert_int_equal(decode(len), RC_OK);

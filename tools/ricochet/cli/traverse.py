@@ -448,7 +448,7 @@ class Follower:
         # arm plan i during leap i - 1, queued for the bar it catches (the robot arms it at the catch: its swing is
         # the take-off), when there is no dwell
         i = self.armed
-        if (0 < i < self.loaded and self.dwell == 0 and self.leaps_done == i - 1
+        if (0 < i < self.loaded and self.dwell == 0 and not self.replan and self.leaps_done == i - 1
                 and self.phase in ("PUMP", "TAKEOFF", "FLIGHT", "CATCH") and self.armed_id == self.ids[i - 1]):
             try:
                 self.robot.arm_next(self.ids[i], timeout=2.0)

@@ -1,0 +1,59 @@
+"""The take-off on the way end to end (issue 13: the landing swing is the next take-off): `ricochet traverse`
+plans each leap after a catch below e_wrap from the state that catch leaves, queues it with ARM_NEXT, and the
+firmware takes off on the catch's forward swing; a take-off on the way the firmware gives back unflown is flown from
+a back extreme instead (the host's fallback), and --no-ricochet flies every leap from a back extreme."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tools"))
+
+from ricochet.sim import sil  # noqa: E402
+
+STAIRS = [(0.0, 0.0), (2.5, 0.5), (5.0, 1.0), (7.5, 1.5), (10.0, 2.0)]   # four short leaps up, 2.5 m each
+
+
+def traverse(tmp_path, bars, *extra):
+    course = tmp_path / "course.json"
+    sil.write_course(sil.Course("ricochet", bars), course)
+    rep = tmp_path / "report"
+    p = subprocess.run([sys.executable, "-m", "ricochet", "traverse", "--course", str(course), "--report", str(rep),
+                        "--no-animation", *extra], capture_output=True, text=True, cwd=REPO, timeout=600,
+                       env={"PYTHONPATH": str(REPO / "tools"), "PATH": "/usr/bin:/bin"})
+    summ = json.loads((rep / "summary.json").read_text()) if (rep / "summary.json").exists() else None
+    return p, summ
+
+
+def test_short_leaps_take_off_on_the_swing_the_catch_leaves(sil_bin, tmp_path):
+    p, s = traverse(tmp_path, STAIRS)
+    assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
+    on_bar = [r["achieved"]["on_bar_s"] for r in s["leaps"][1:]]
+    # a take-off from a back extreme waits out the swing to its front extreme and back: 2.8-3.3 s on these bars
+    # (4792085: 3.02-3.23 s, 0.848 m/s); on the way it releases 0.3-0.6 s after the catch
+    quick = [t for t in on_bar if t < 1.0]
+    assert len(quick) >= 2, (on_bar, [e for e in s["events"] if "plan" in e[1]])
+    assert s["metrics"]["course_speed_m_s"] >= 1.0, s["metrics"]
+    assert any("armed for bar" in e[1] for e in s["events"])   # queued during the leap before (ARM_NEXT)
+    # the same course with every leap from a back extreme
+    (tmp_path / "b").mkdir()
+    p2, s2 = traverse(tmp_path / "b", STAIRS, "--no-ricochet")
+    assert s2["all_caught"], p2.stdout + p2.stderr
+    assert min(r["achieved"]["on_bar_s"] for r in s2["leaps"][1:]) > 2.0
+    assert s2["metrics"]["course_speed_m_s"] < s["metrics"]["course_speed_m_s"]
+
+
+def test_a_take_off_on_the_way_given_back_is_flown_from_a_back_extreme(sil_bin, tmp_path):
+    # the default course's first two leaps: leap 2 (4 m, +0.5 m) is planned on the way from leap 1's catch, and the
+    # firmware gives it back (its release heads 6-9 % off in z at the end of the steering): the host arms its take-off
+    # from a back extreme, which is caught
+    p, s = traverse(tmp_path, [(0.0, 0.0), (2.5, -0.5), (6.5, 0.0)])
+    assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
+    ev = [e[1] for e in s["events"]]
+    given = [e for e in ev if "given back" in e or "not armed by its catch" in e]
+    quick = s["leaps"][1]["achieved"]["on_bar_s"] < 1.0
+    assert quick or given, ev   # either way the leap is flown and caught
+    if given:
+        assert "back extreme instead" in given[0]
+        assert s["leaps"][1]["planned"]["strategy"] != "ricochet"   # the report shows the plan flown
