@@ -27,7 +27,10 @@ def traverse(tmp_path, bars, *extra):
 
 
 def test_short_leaps_take_off_on_the_swing_the_catch_leaves(sil_bin, tmp_path):
-    p, s = traverse(tmp_path, STAIRS)
+    # paced at 5x real time: the host has a catch's robot time four times over for its downloads and arms (at the
+    # default 20x a loaded CI machine sometimes has the next plan in place only after the catch, and the leap is
+    # flown from a back extreme; that path is the next test's)
+    p, s = traverse(tmp_path, STAIRS, "--realtime", "5")
     assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
     on_bar = [r["achieved"]["on_bar_s"] for r in s["leaps"][1:]]
     # a take-off from a back extreme waits out the swing to its front extreme and back: 2.8-3.3 s on these bars

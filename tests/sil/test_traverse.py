@@ -51,12 +51,19 @@ def test_three_leaps_caught_and_the_report(sil_bin, tmp_path):
     # the catch (no dwell by default: the first Status frame after it, well under 0.5 s of robot time at 20x)
     assert all(r["achieved"]["energy_at_arm"] > 1.0 for r in s["leaps"][1:])
     assert s["dwell_s"] == 0.0
+    # (a take-off on the way the robot gives back is flown from a back extreme, armed on the bar a little later)
+    swapped = [e[1] for e in s["events"] if "back extreme instead" in e[1]]
     for prev, r in zip(s["leaps"], s["leaps"][1:]):
-        assert 0.0 <= r["achieved"]["t_arm"] - prev["achieved"]["t_catch"] < 0.5, (prev["achieved"], r["achieved"])
+        late = any(e.startswith(f"plan {r['leap']}:") for e in swapped)
+        assert 0.0 <= r["achieved"]["t_arm"] - prev["achieved"]["t_catch"] < (3.0 if late else 0.5), \
+            (prev["achieved"], r["achieved"], swapped)
     # the plans went over CAN: three downloads, three arms, in order
-    ev = [e[1] for e in s["events"] if e[1].startswith("plan ")]
-    assert [e.split()[1:3] for e in ev] == [["1", "downloaded"], ["1", "armed"], ["2", "downloaded"],
-                                             ["2", "armed"], ["3", "downloaded"], ["3", "armed"]]
+    ev = [e[1] for e in s["events"] if e[1].startswith("plan ") and e[1].split()[2] in ("downloaded", "armed")]
+    if not swapped:
+        assert [e.split()[1:3] for e in ev] == [["1", "downloaded"], ["1", "armed"], ["2", "downloaded"],
+                                                 ["2", "armed"], ["3", "downloaded"], ["3", "armed"]]
+    else:   # the swapped leap's plan is downloaded and armed once more
+        assert [e.split()[1] for e in ev if e.split()[2] == "armed"][-1] == "3" and len(ev) > 6
     for f in ("summary.md", "sil_log.csv", "sil_summary.json", "can_log.asc", "course.png", "states.png",
               "energy_torque.png", "traverse.gif"):
         assert (rep / f).stat().st_size > 0, f

@@ -419,13 +419,13 @@ class Follower:
         while self.armed < self.loaded and (self.leaps_done > self.armed or self.armed_id == self.ids[self.armed]):
             self.armed += 1
             self._event(f"plan {self.armed} armed (the robot's status shows it; its acknowledgement was lost)")
-        # download plan i once plan i - 1 is armed on its bar (the firmware stores it beside the armed one; a plan
-        # queued for the next bar holds its slot until the catch), not in flight (the firmware holds a container
-        # received then until the catch, with the leaps so short that is the common case)
+        # download plan i once plan i - 1 is armed or queued for its bar (the firmware stores it beside the armed one;
+        # while a plan queued for the next bar holds that slot it keeps the container unchecked until the catch, so
+        # the transfer is done before the catch it waits for: at 20x real time it takes 0.2-1.2 s of robot time, a
+        # take-off on the way and its flight about 1 s), not in flight (its ticks have no room for the frames)
         i = self.loaded
-        if i < n and i not in self.pending and self.armed == i and self.leaps_done >= i - 1 \
-                and self.phase != "FLIGHT" \
-                and (i == 0 or self.armed_id == self.ids[i - 1] or self.leaps_done >= i):
+        if i < n and i not in self.pending and self.armed == i and self.leaps_done >= i - 2 \
+                and self.phase != "FLIGHT":
             try:
                 t0 = time.perf_counter()
                 got = self.robot.send_plan(self.blobs[i], timeout=2.0)
