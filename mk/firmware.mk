@@ -82,6 +82,7 @@ check-freestanding: $(FW_LIB) | $(GEN)/robot_params.h
 # ---- benchmark: instructions per tick in each phase (callgrind), and the image's flash and RAM ----
 TICK_BENCH := $(BUILD)/bin/tick_bench
 BENCH_PLAN := $(BUILD)/bench/leap_plan.bin
+BENCH_PLAN2 := $(BUILD)/bench/leap_plan_on_the_way.bin
 BENCH_TARGETS += bench-firmware
 .PHONY: bench-firmware
 
@@ -93,8 +94,9 @@ $(TICK_BENCH): tests/bench/tick_bench.c $(TEST_SUPPORT_OBJ) $(FW_LIB) | $(GEN)/r
 bench-firmware: $(TICK_BENCH) image image-pil
 	@mkdir -p $(BUILD)/bench
 	-$(VENV)/bin/ricochet takeoff --d 2.6 --h 0 --plan-id 26 --out $(BENCH_PLAN) >/dev/null
+	-$(VENV)/bin/ricochet takeoff --d 2.6 --h 0 --plan-id 27 --after $(BENCH_PLAN) --out $(BENCH_PLAN2) >/dev/null
 	valgrind --tool=callgrind --combine-dumps=yes --callgrind-out-file=$(BUILD)/bench/tick.callgrind \
-	  $(TICK_BENCH) $(BUILD)/bench/tick.log $(BENCH_PLAN) 20 2>$(BUILD)/bench/tick.valgrind.log
+	  $(TICK_BENCH) $(BUILD)/bench/tick.log $(BENCH_PLAN) 20 $(BENCH_PLAN2) 2>$(BUILD)/bench/tick.valgrind.log
 	{ echo "Image (\`make image\`, \`arm-none-eabi-size -A\`; flash = vectors + .text + .data load image, RAM = .data + .bss,"; \
 	  echo "plus the 4 KiB reserved stack; targets flash <= 64 KiB, static RAM <= 16 KiB):"; echo; \
 	  echo "| image | flash | static RAM | RAM with stack |"; echo "|---|---|---|---|"; \

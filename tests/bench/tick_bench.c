@@ -5,7 +5,9 @@
  * The robot first hangs HANG_FIRST s with the plan stored but not armed; after its catch the same plan is loaded
  * and armed again for a second leap, from gripper b (robot.json's robot is symmetric, so its swapped model flies
  * the same plan): that take-off carries the accelerometer's fit of the free end. To reach the fault phase too, the IMU is reported bad for 10 ticks 1.5 s before the end, and the firmware is
- * aborted back to a safe phase 0.75 s before the end (so hanging after a fault is measured as well).
+ * aborted back to a safe phase 0.75 s before the end (so hanging after a fault is measured as well). With PLAN2.bin
+ * (a take-off on the way planned from the first leap's catch: `ricochet takeoff --after PLAN.bin`) the second leap
+ * flies that instead, armed on the first SWING tick, so its ticks (the pass at 4 steps a tick, the steering) count. 
  * LOG gets one line per dump, in dump order: "tick phase_before phase_after". Without valgrind the client
  * requests do nothing and the run just reports the phases visited. */
 #include <stdio.h>
@@ -27,7 +29,7 @@ static uint8_t plan[RC_PLAN_MAX_BYTES + 4];
 int main(int argc, char **argv)
 {
     if (argc < 2) {
-        fprintf(stderr, "usage: %s LOG [PLAN.bin] [SECONDS]\n", argv[0]);
+        fprintf(stderr, "usage: %s LOG [PLAN.bin] [SECONDS] [PLAN2.bin]\n", argv[0]);
         return 2;
     }
     const double seconds = argc > 3 ? atof(argv[3]) : 20.0;
@@ -36,6 +38,13 @@ int main(int argc, char **argv)
     if (pf) {
         plan_len = fread(plan, 1, sizeof plan, pf);
         fclose(pf);
+    }
+    static uint8_t plan2[RC_PLAN_MAX_BYTES + 4];
+    size_t plan2_len = 0;
+    FILE *pf2 = argc > 4 ? fopen(argv[4], "rb") : NULL;
+    if (pf2) {
+        plan2_len = fread(plan2, 1, sizeof plan2, pf2);
+        fclose(pf2);
     }
     rc_plan_t p;
     if (plan_len == 0) {
@@ -79,7 +88,10 @@ int main(int argc, char **argv)
         }
         if (!rearmed && sim.catches == 1 && rc_fw_phase(&fw) == RC_PHASE_SWING) {
             /* the second leap, from bar 1 with gripper b */
-            if (rc_fw_load_plan(&fw, plan, plan_len, NULL, NULL) != RC_OK || rc_fw_arm(&fw, p.plan_id) != RC_OK) {
+            uint32_t id2 = p.plan_id;
+            const uint8_t *b2 = plan2_len ? plan2 : plan;
+            if (rc_fw_load_plan(&fw, b2, plan2_len ? plan2_len : plan_len, &id2, NULL) != RC_OK
+                || rc_fw_arm(&fw, id2) != RC_OK) {
                 fprintf(stderr, "tick_bench: the second leap's plan refused\n");
                 return 1;
             }

@@ -42,7 +42,9 @@ def main(argv):
             "zeroing the counters just before it and dumping them just after; every tick of take-off, flight, catch",
             "and fault, every tick in the 50 after a phase change and every 10th tick otherwise are sampled). Closed loop on the reduced-model plant",
             "(tests/support/acrobot_sim.c): 1 s hanging unarmed, then a 2.6 m level leap planned by `ricochet takeoff`",
-            "and, from its catch, the same plan again from gripper b (the take-off's accelerometer fit of the free end),",
+            "and, from its catch, the same gap again from gripper b taken off on the way (`ricochet takeoff --after`:",
+            "its table starts at that catch; the pass at 4 steps a tick, the steering, the accelerometer fit of the",
+            "free end),",
             "the IMU reported bad for 10 ticks 1.5 s before the end (fault), an abort 0.75 s before the end.",
             "At 1 kHz the CAN endpoint sends its 100 Hz frames every 10th tick and its 10 Hz frames with them every",
             "100th tick (ticks where t is a multiple of 0.1 s): those are the costliest ticks of each phase.", ""] + rows + ["", open(sizes).read().rstrip(), ""]

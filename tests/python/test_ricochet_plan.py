@@ -81,3 +81,18 @@ def test_the_course_chain_takes_off_on_the_way_after_catches_below_the_wrap():
     # --no-ricochet: every leap from a back extreme
     plans2, blobs2, _, fbs2 = plan_course(course, 1, lambda s: None, ricochet=False)
     assert all(p.get("start") is None for p in plans2) and fbs2 == [None] * 3
+
+
+def test_the_takeoff_command_plans_on_the_way_after_a_plan(tmp_path):
+    import subprocess
+    import sys
+    first, second = tmp_path / "a.bin", tmp_path / "b.bin"
+    run = lambda *a: subprocess.run([sys.executable, "-m", "ricochet", "takeoff", *a], capture_output=True, text=True)
+    assert run("--d", "2.6", "--h", "0", "--out", str(first)).returncode == 0
+    p = run("--d", "2.6", "--h", "0", "--plan-id", "27", "--after", str(first), "--out", str(second))
+    assert p.returncode == 0, p.stderr
+    assert "on the way from the catch's theta1" in p.stdout
+    d = container.decode(second.read_bytes())
+    assert d["plan_id"] == 27 and d["flags"] == container.FLAG_C1 | container.FLAG_ON_THE_WAY
+    bad = run("--d", "2.6", "--h", "0", "--after", str(tmp_path / "none.bin"))
+    assert bad.returncode == 2 and "none.bin" in bad.stderr

@@ -15,6 +15,7 @@ pump energy, the rest start on its table's extension below the catch angle (the 
 point), and is accepted only if the leap flies from there too.
 """
 import math
+import time
 
 import numpy as np
 
@@ -176,6 +177,7 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
     table begins at start's theta1, or InfeasibleCourse. seed: the plan of the same gap from a back extreme
     (plan_takeoff), the first start tried; search: then the take-off planner's seeds if that gives none.
     (k, b) stay the plan's pump constraint (the fallback's)."""
+    t_start = time.perf_counter()
     robot = robot or load()
     margins = margins or RICOCHET_MARGINS
     vals = tuple(start)
@@ -212,6 +214,7 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
         raise InfeasibleCourse(f"the take-off on the way at d = {d}, h = {h} has no rest start to fall back to")
     plan.robust, plan.objective, plan.search = robust, float(objective), "ricochet"
     plan.start = [float(v) for v in vals]
+    plan.plan_time_s = time.perf_counter() - t_start
     if verify:
         sim = leapsim.simulate(robot, plan.fields(), dt=1e-3, release="exact", start=(vals[0] + ON_TABLE, vals[2]))
         plan.verify = {k_: sim[k_] for k_ in ("miss_m", "caught", "release_error", "peak_torque", "within_limits")
