@@ -207,7 +207,9 @@ def test_a_climb_from_the_swing_that_settles_short_still_takes_off(sil_bin, tmp_
     leaps = json.loads((rep / "sil_summary.json").read_text())["leaps"]
     assert len(leaps) == 2, p.stdout + p.stderr
     assert leaps[1]["t_release"] is not None, leaps[1]
-    assert leaps[1]["outcome"] == "caught" or "MISSED_CATCH" in leaps[1]["outcome"], leaps[1]
+    # (a miss: the firmware's MISSED_CATCH, or the SIL's own "falling" when the CoM drops 5 m before its grace for
+    # naming the fault is over)
+    assert leaps[1]["outcome"] == "caught" or leaps[1]["outcome"].startswith("missed"), leaps[1]
 
 
 def test_infeasible_leap_stops_safely_on_the_last_bar(sil_bin, tmp_path):

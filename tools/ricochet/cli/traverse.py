@@ -45,6 +45,7 @@ REFUSED_ID = 0x2000         # ... or this for one planned again, lower, after th
 FALLBACK_ID = 0x4000        # ... or this for the take-off from a back extreme of a leap planned to take off on the
 #                             way, armed when the robot gives that one back unflown (phase.c rico_give_up)
 AFTER_ID = 0x8000           # ... or this for the leap after one flown from its fallback, planned again from that catch
+ARM_NEXT_WAIT_S = 0.25      # wall seconds an ARM_NEXT waits for its answer before it is asked again
 GIVE_UP_WAIT_S = 0.3        # robot seconds after an arm before a plan missing from the status, with the robot
 #                             swinging on the same bar, counts as given back (not a status from before the arm)
 # A plan the robot refuses to arm (ERR_RANGE: its model, with the mass its flight measured, puts the plan's pump
@@ -451,7 +452,9 @@ class Follower:
         if (0 < i < self.loaded and self.dwell == 0 and not self.replan and self.leaps_done == i - 1
                 and self.phase in ("PUMP", "TAKEOFF", "FLIGHT", "CATCH") and self.armed_id == self.ids[i - 1]):
             try:
-                self.robot.arm_next(self.ids[i], timeout=2.0)
+                # (a short wait: the answer comes within milliseconds, and a lost frame must not hold the host for
+                # seconds of wall time, a minute of robot time at 20x; the next look asks again)
+                self.robot.arm_next(self.ids[i], timeout=ARM_NEXT_WAIT_S)
                 self.armed += 1
                 self.t_armed = self.t_robot
                 self._event(f"plan {i + 1} armed for bar {i} (at its catch)")
