@@ -52,7 +52,9 @@ static double accel(const rc_model_t *m, const rc_table_t *tab, double th, doubl
     return -(b * w * w + c) / a;
 }
 
-static double release_rate(const rc_model_t *m, const rc_table_t *tab, double th_s, double th10)
+/* theta1' at th_q (theta10 for the release rate, or any point on the way) from rest at th_s, by that RK4;
+ * -1 if it stalls first. */
+static double rate_at(const rc_model_t *m, const rc_table_t *tab, double th_s, double th_q)
 {
     double th = th_s, w = 0.0;
     const double h = 1e-4;
@@ -63,16 +65,19 @@ static double release_rate(const rc_model_t *m, const rc_table_t *tab, double th
         const double k4t = w + h * k3w, k4w = accel(m, tab, th + h * k3t, k4t);
         const double th_n = th + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
         const double w_n = w + h / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
-        if (th_n >= th10) {
-            const double s = (th10 - th) / (th_n - th);
-            return w + s * (w_n - w);
-        }
+        if (th_n >= th_q)
+            return w + (th_q - th) / (th_n - th) * (w_n - w);
         if (w_n < 0.0 && th_n > th_s + 0.1)
-            return -1.0;   /* stalled */
+            return -1.0;
         th = th_n;
         w = w_n;
     }
     return -1.0;
+}
+
+static double release_rate(const rc_model_t *m, const rc_table_t *tab, double th_s, double th10)
+{
+    return rate_at(m, tab, th_s, th10);   /* (a stall reads -1) */
 }
 
 /* The back extreme at energy e on the table extended below theta1_to (the pump constraint), by bisection. */
@@ -138,29 +143,6 @@ static void test_off_robot_releases_at_the_plan_rate(void **state)
             assert_true(fabs(w / w_plan - 1.0) < 2e-3);
         }
     }
-}
-
-/* The state of a swing on the table at theta1 = th_q, from rest at th_s (the same RK4 in double as release_rate):
- * theta1' there, or -1 if it stalls first. */
-static double rate_at(const rc_model_t *m, const rc_table_t *tab, double th_s, double th_q)
-{
-    double th = th_s, w = 0.0;
-    const double h = 1e-4;
-    for (int k = 0; k < 200000; k++) {
-        const double k1t = w, k1w = accel(m, tab, th, w);
-        const double k2t = w + 0.5 * h * k1w, k2w = accel(m, tab, th + 0.5 * h * k1t, k2t);
-        const double k3t = w + 0.5 * h * k2w, k3w = accel(m, tab, th + 0.5 * h * k2t, k3t);
-        const double k4t = w + h * k3w, k4w = accel(m, tab, th + h * k3t, k4t);
-        const double th_n = th + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
-        const double w_n = w + h / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
-        if (th_n >= th_q)
-            return w + (th_q - th) / (th_n - th) * (w_n - w);
-        if (w_n < 0.0 && th_n > th_s + 0.1)
-            return -1.0;
-        th = th_n;
-        w = w_n;
-    }
-    return -1.0;
 }
 
 /* The release a moving swing heads for (rc_to_start_release_z, the take-off on the way's measure): along the
