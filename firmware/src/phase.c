@@ -516,7 +516,7 @@ static float takeoff_torque(rc_behaviour_t *b)
 }
 
 /* The release a swing heads for along the take-off table from this state: its z = theta1'^2 / 2 through the pass
- * (rc_to_start_release_z), relative to the plan's, less 1; *sgn: the offset's lever on it, cos(theta1 + theta2)
+ * (rc_to_start_release_z), relative to the plan's, less 1; *lever: the offset's lever on it, cos(theta1 + theta2)
  * (the gravity torque's share of the offset is g W5 cos(theta1 + theta2) times it: it goes through zero with the
  * arm horizontal, smoothly; its sign alone flipped the command there, 0.3 rad in a tick, and the filter's second
  * derivative asked the shoulder for 40 N m). theta1' is the link's own: the arm off the
@@ -524,7 +524,7 @@ static float takeoff_torque(rc_behaviour_t *b)
  * with the arm put on the table at once, p1 / (d11 + d12 phi'), read 2 % where the swing released 10 % short
  * in z, and made the steering's own offset look like an error to steer). False where the pass does not reach or
  * the swing is not heading for the release. */
-static bool rico_error(const rc_behaviour_t *b, float *err, float *sgn)
+static bool rico_error(const rc_behaviour_t *b, float *err, float *lever)
 {
     const rc_dyn_t *d = &b->model[b->holding].hang;
     float zr, s12, c12;
@@ -533,13 +533,13 @@ static bool rico_error(const rc_behaviour_t *b, float *err, float *sgn)
         return false;
     *err = zr / b->to_start.z_rel - 1.0f;
     rc_sincosf(b->js.th1 + b->js.th2, &s12, &c12);
-    *sgn = d->W5 >= 0.0f ? c12 : -c12;
+    *lever = d->W5 >= 0.0f ? c12 : -c12;
     return true;
 }
 
 /* A plan made to take off on the way (RC_PLAN_FLAG_ON_THE_WAY: its table starts at the catch before it) enters its
  * take-off as it starts, on the forward swing after that catch, early enough to steer the rest out; else (the swing
- * turned back first) it pumps to its fallback's back extreme. */
+ * turned back first, or is past that) the caller gives it back (rico_give_up). */
 static bool rico_may_enter(rc_behaviour_t *b)
 {
     if (!(b->leap.flags & RC_PLAN_FLAG_ON_THE_WAY) || !b->rico_open || b->js.dth1 <= 0.0f
@@ -557,8 +557,8 @@ static bool rico_may_enter(rc_behaviour_t *b)
  * theta10, none from RICO_END; there, a release still RICO_GO_ERR off is not flown (false). */
 static bool rico_steer(rc_behaviour_t *b)
 {
-    float err = 0.0f, sgn = 1.0f;
-    const bool known = rico_error(b, &err, &sgn);
+    float err = 0.0f, lever = 1.0f;
+    const bool known = rico_error(b, &err, &lever);
     const float to_go = b->leap.theta10 - b->js.th1;
     if (known)
         b->rico_err = err;
@@ -566,7 +566,7 @@ static bool rico_steer(rc_behaviour_t *b)
     if (to_go > RICO_END && known) {
         float wgt = (to_go - RICO_END) / (RICO_FULL - RICO_END);
         wgt = wgt > 1.0f ? 1.0f : wgt;
-        cmd = RICO_GAIN * err * sgn;
+        cmd = RICO_GAIN * err * lever;
         cmd = cmd > RICO_AMAX ? RICO_AMAX : (cmd < -RICO_AMAX ? -RICO_AMAX : cmd);
         cmd *= wgt;
     }
@@ -590,7 +590,6 @@ static unsigned rico_give_up(rc_behaviour_t *b)
 {
     b->rico = false;
     b->rico_open = false;
-    b->rico_given_up++;
     b->plan_id = 0u;
     b->checked_id = 0u;
     start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);

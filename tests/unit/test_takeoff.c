@@ -22,18 +22,26 @@ static rc_table_t to_table(unsigned i)
     return t;
 }
 
+/* Plan i's pass down to lo, two steps a call as the pump runs it: its end state in *s, the calls it took. */
+static rc_to_start_state_t pass(const rc_model_t *m, const rc_table_t *tab, unsigned i, float lo, rc_to_start_t *s,
+                                unsigned *calls)
+{
+    rc_to_start_begin(s, &m->hang, tab, PLANS[i].theta10, PLANS[i].dtheta10, lo, STEPS);
+    *calls = 0u;
+    while (s->state == RC_TO_START_RUNNING) {
+        rc_to_start_step(s, &m->hang, tab, 2u);
+        (*calls)++;
+    }
+    return s->state;
+}
+
 static rc_to_start_state_t run(const rc_model_t *m, const rc_table_t *tab, unsigned i, float lo, float *th_s,
                                unsigned *calls)
 {
     rc_to_start_t s;
-    rc_to_start_begin(&s, &m->hang, tab, PLANS[i].theta10, PLANS[i].dtheta10, lo, STEPS);
-    *calls = 0u;
-    while (s.state == RC_TO_START_RUNNING) {
-        rc_to_start_step(&s, &m->hang, tab, 2u);
-        (*calls)++;
-    }
+    const rc_to_start_state_t st = pass(m, tab, i, lo, &s, calls);
     *th_s = s.th_start;
-    return s.state;
+    return st;
 }
 
 /* theta1' at theta10 from rest at th_s on theta2 = phi(theta1): RK4 in time (0.1 ms), double, the crossing
@@ -157,10 +165,8 @@ static void test_release_z_from_any_point_on_the_way(void **state)
     for (unsigned i = 0; i < N_PLANS; i++) {
         const rc_table_t tab = to_table(i);
         rc_to_start_t s;
-        rc_to_start_begin(&s, &m.hang, &tab, PLANS[i].theta10, PLANS[i].dtheta10, PLANS[i].theta1_to - 0.5f, STEPS);
-        while (rc_to_start_step(&s, &m.hang, &tab, 8u) == RC_TO_START_RUNNING) {
-        }
-        assert_int_equal(s.state, RC_TO_START_FOUND);
+        unsigned calls;
+        assert_int_equal(pass(&m, &tab, i, PLANS[i].theta1_to - 0.5f, &s, &calls), RC_TO_START_FOUND);
         double worst = 0.0;
         for (int j = 1; j <= 4; j++) {
             const double q = (double)s.th_start + ((double)PLANS[i].theta10 - (double)s.th_start) * 0.2 * j;

@@ -152,24 +152,27 @@ def _chained(gaps, ricochet=True, first=0, prev=None):
     swing forwards to take off on. first, prev: from leap `first` on, after the plan `prev` of the leap before it
     (the chain made again once a leap flies another plan than the one it was planned with)."""
     from ricochet.params import load
-    from ricochet.plan import catch
-    from ricochet.plan.ricochet import MIN_START_RATE
     robot, e_start, start = load(), 0.0, None
-
-    def after(plan):
-        cs = catch.after_plan(robot, plan)
-        go = ricochet and cs.energy < catch.wrap_energy(robot) and cs.dtheta1 >= MIN_START_RATE
-        return catch.pump_start_level(robot, cs), cs.state() if go else None
-
     if prev is not None:
-        e_start, start = after(prev)
+        e_start, start = _start_after(robot, prev, ricochet)
     for i in range(first, len(gaps)):
         d, h = gaps[i]
         res = _plan_one((i, d, h, e_start) + ((start,) if start is not None else ()))
         yield res
         if res[1] is None:
             return
-        e_start, start = after(res[1])
+        e_start, start = _start_after(robot, res[1], ricochet)
+
+
+def _start_after(robot, plan, ricochet=True):
+    """What the next leap is planned from after this plan's catch: (the swing level its pump starts from, the state
+    to take off on the way from, or None: a catch above e_wrap lands first, one not moving forwards has no swing to
+    take off on, and ricochet=False asks for none)."""
+    from ricochet.plan import catch
+    from ricochet.plan.ricochet import MIN_START_RATE
+    cs = catch.after_plan(robot, plan)
+    go = ricochet and cs.energy < catch.wrap_energy(robot) and cs.dtheta1 >= MIN_START_RATE
+    return catch.pump_start_level(robot, cs), cs.state() if go else None
 
 
 def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None):
@@ -342,14 +345,10 @@ class Follower:
         self.loaded, self.armed = i, i   # download it, then arm it
 
     def _replan_after(self, i, plan):
-        from ricochet.plan import catch
-        from ricochet.plan.ricochet import MIN_START_RATE
         from ricochet.params import load
-        r = load()
-        cs = catch.after_plan(r, plan)
-        go = self.ricochet and cs.energy < catch.wrap_energy(r) and cs.dtheta1 >= MIN_START_RATE
+        e_start, start = _start_after(load(), plan, self.ricochet)
         d, h = self.course.gaps()[i + 1]
-        job = (i + 1, d, h, catch.pump_start_level(r, cs)) + ((cs.state(),) if go else ())
+        job = (i + 1, d, h, e_start) + ((start,) if start is not None else ())
         try:
             if self.pool is None:
                 self.pool = ProcessPoolExecutor(max_workers=1)
