@@ -539,7 +539,7 @@ static bool rico_error(const rc_behaviour_t *b, float *err, float *lever)
 
 /* A plan made to take off on the way (RC_PLAN_FLAG_ON_THE_WAY: its table starts at the catch before it) enters its
  * take-off as it starts, on the forward swing after that catch, early enough to steer the rest out; else (the swing
- * turned back first, or is past that) the caller gives it back (rico_give_up). */
+ * turned back first, or is past that) it is pumped for from a back extreme like any plan. */
 static bool rico_may_enter(rc_behaviour_t *b)
 {
     if (!(b->leap.flags & RC_PLAN_FLAG_ON_THE_WAY) || !b->rico_open || b->js.dth1 <= 0.0f
@@ -582,20 +582,24 @@ static bool rico_steer(rc_behaviour_t *b)
     return true;
 }
 
-/* A take-off on the way that cannot be flown (entered too late, or heading off its release at RICO_END): the plan
- * is given back unflown (the store disarms it, no fault) and the swing goes on on the natural constraint; its table
- * starts at a catch that has passed, so the host arms the leap's take-off from a back extreme instead
- * (tools/ricochet/cli/traverse.py). */
-static unsigned rico_give_up(rc_behaviour_t *b)
+/* A take-off on the way that cannot be flown (heading off its release at RICO_END, off its rate at theta10, or
+ * stalled): the same plan from a back extreme instead. Its table goes on below the catch angle back to the pump
+ * constraint, and its e_pump is the rest start's there (tools/ricochet/plan/ricochet.py, fit_transition): the swing
+ * is pumped (or damped) on that constraint to it and takes off at its back extreme, like any plan, to the same
+ * release, so the plan after it stands. */
+static void set_start_energy(rc_behaviour_t *b, float e);
+
+static void rico_fall_back(rc_behaviour_t *b)
 {
     b->rico = false;
     b->rico_open = false;
-    b->plan_id = 0u;
-    b->checked_id = 0u;
+    b->rico_fallbacks++;
     start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);
     rc_pump_reset(&b->pump, b->energy);
-    enter(b, RC_PHASE_SWING);
-    return RC_EV_LEAP_DONE;
+    set_start_energy(b, b->leap.e_pump);
+    b->to_start_due = true;   /* the pass over the whole table: the rest start, for the robot flown */
+    b->to_start_known = false;
+    enter(b, RC_PHASE_PUMP);
 }
 
 /* In the air after a fault: hold the plan's catch posture without corrections. */
@@ -975,11 +979,7 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
                 tau = takeoff_torque(b);
                 break;
             }
-            if (b->leap.flags & RC_PLAN_FLAG_ON_THE_WAY) {   /* too late for it: not flown, the host's turn */
-                ev |= rico_give_up(b);
-                tau = swing_torque(b, 0.0f, b->e_top);
-                break;
-            }
+            /* (a take-off on the way armed too late for it: from a back extreme, as it is pumped now) */
             tau = swing_torque(b, b->e_start, b->e_cap);
             break;
         } else {
@@ -1023,9 +1023,9 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
             if (b->rico && fabsf(b->js.dth1 / b->leap.dtheta10 - 1.0f) > RICO_RELEASE_TOL) {
                 /* the whip after the steering's end went off the plan (a realistic robot's tracking at the
-                 * limit): not released, the host's turn (rico_give_up) */
-                ev |= rico_give_up(b);
-                tau = swing_torque(b, 0.0f, b->e_top);
+                 * limit): not released, flown from a back extreme */
+                rico_fall_back(b);
+                tau = swing_torque(b, b->e_start, b->e_cap);
                 break;
             }
             release(b, in); /* a valid armed plan, checked just above */
@@ -1035,9 +1035,9 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         }
         const bool steer_ok = !b->rico || rico_steer(b);
         if (b->rico && (!steer_ok || b->js.dth1 <= 0.0f)) {
-            /* a take-off on the way heading off the plan's release (or stalled): not flown, the host's turn */
-            ev |= rico_give_up(b);
-            tau = swing_torque(b, 0.0f, b->e_top);
+            /* a take-off on the way heading off the plan's release (or stalled): from a back extreme */
+            rico_fall_back(b);
+            tau = swing_torque(b, b->e_start, b->e_cap);
             break;
         }
         if (b->js.dth1 <= 0.0f && b->t - b->t_phase > STALL_TIME) {

@@ -61,15 +61,22 @@ void rc_to_start_begin(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *ta
     s->th = th10;
     s->th10 = th10;
     s->lo = th_lo;
-    s->h = n > 0u && th10 > th_lo ? (th10 - th_lo) / (float)n : 0.0f;
+    s->h = 0.0f;
+    if (n > 0u && th10 > th_lo) {
+        /* the step: the table's segment over the most whole parts that keep the pass within n steps */
+        const float seg = (tab->x1 - tab->x0) / (float)(tab->n - 1u);
+        const float parts = floorf((float)n * seg / (th10 - th_lo));
+        s->h = parts >= 1.0f ? seg / parts : (th10 - th_lo) / (float)n;
+    }
     s->R = 0.0f;
     s->I = 0.0f;
     s->z_rel = 0.5f * dth10 * dth10;
     s->th_start = th10;
     s->found = false;
     s->n_rec = 0u;
-    s->state = s->h > 0.0f && dth10 > 0.0f && to_start_terms(d, tab, th10, &s->r, &s->f) ? RC_TO_START_RUNNING
-                                                                                         : RC_TO_START_FAILED;
+    float r, f;
+    s->state = s->h > 0.0f && dth10 > 0.0f && to_start_terms(d, tab, th10, &r, &f) ? RC_TO_START_RUNNING
+                                                                                    : RC_TO_START_FAILED;
     if (s->state == RC_TO_START_RUNNING) {
         s->rec_R[0] = 0.0f;
         s->rec_I[0] = 0.0f;
@@ -86,27 +93,24 @@ static rc_to_start_state_t pass_end(rc_to_start_t *s)
 rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, unsigned steps)
 {
     for (unsigned k = 0u; k < steps && s->state == RC_TO_START_RUNNING; k++) {
-        const float th = s->th - s->h;
-        float r, f;
-        if (!to_start_terms(d, tab, th, &r, &f))
+        if (s->n_rec >= RC_TO_START_REC)
             return pass_end(s);
-        const float R = s->R + 0.5f * s->h * (s->r + r);   /* trapezoids */
-        f *= rc_expf(-R);
-        const float I = s->I + 0.5f * s->h * (s->f + f);
+        const float th = s->th10 - s->h * (float)s->n_rec;   /* (not accumulated: the nodes stay on the table's) */
+        float r, f;
+        if (!to_start_terms(d, tab, 0.5f * (s->th + th), &r, &f))   /* midpoint rule */
+            return pass_end(s);
+        const float R = s->R + s->h * r;
+        const float I = s->I + s->h * f * rc_expf(-0.5f * (s->R + R));
         if (!s->found && I >= s->z_rel && s->I < s->z_rel) {   /* the start: between th and this step, linearly */
-            s->th_start = s->th - s->h * (s->z_rel - s->I) / (I - s->I);
+            s->th_start = s->th - (s->th - th) * (s->z_rel - s->I) / (I - s->I);
             s->found = true;
         }
         s->th = th;
         s->R = R;
         s->I = I;
-        s->r = r;
-        s->f = f;
-        if (s->n_rec < RC_TO_START_REC) {
-            s->rec_R[s->n_rec] = R;
-            s->rec_I[s->n_rec] = I;
-            s->n_rec++;
-        }
+        s->rec_R[s->n_rec] = R;
+        s->rec_I[s->n_rec] = I;
+        s->n_rec++;
         if (th <= s->lo + 0.5f * s->h)
             return pass_end(s);
     }

@@ -24,7 +24,7 @@ def _after(d, h, e_start=0.0):
 
 
 @pytest.mark.parametrize("first,nxt", [((2.5, 0.5), (2.5, 0.5)), ((3.0, 0.0), (3.0, 0.5)),
-                                       ((2.5, -0.5), (4.0, 0.5)), ((3.0, 0.5), (2.5, -0.5))])
+                                       ((2.5, -0.5), (3.5, -0.3)), ((3.0, 0.5), (2.5, -0.5))])
 def test_a_leap_takes_off_from_the_swing_its_catch_leaves(first, nxt):
     _, cs = _after(*first)
     assert cs.energy < catch.wrap_energy(ROBOT) and cs.dtheta1 >= MIN_START_RATE
@@ -48,6 +48,48 @@ def test_a_leap_takes_off_from_the_swing_its_catch_leaves(first, nxt):
     assert container.decode(encode_container(seed.fields(), plan_id=8))["flags"] == container.FLAG_C1
 
 
+@pytest.mark.parametrize("first,nxt", [((2.5, 0.5), (3.5, 0.0)), ((2.5, -0.5), (3.0, 0.5)), ((3.0, 0.0), (2.7, -0.3))])
+def test_its_fallback_is_the_same_table_from_a_back_extreme_on_the_pump_constraint(first, nxt):
+    # seeded from the warm-start table (the traverse's way), the plan's rest start lies on the pump constraint below
+    # the transition: the firmware pumps on theta2 = k theta1 + b to e_pump and takes off at that back extreme, to
+    # the same release (so the next leap's plan stands); the pump stops within 0.15 J of its target
+    _, cs = _after(*first)
+    p = plan_ricochet(*nxt, cs.state(), robot=ROBOT, search=False)
+    f = p.fields()
+    m = leapsim.Model(ROBOT)
+    A = m.pump_amplitude(p.e_pump, p.k, p.b)
+    y, sl = np.array(f["to_theta2"]), np.array(f["to_slope"])
+    phi, dphi, _ = leapsim.hermite_array(f["theta1_to"], f["theta10"], y, sl, np.array([-A]))
+    assert phi[0] == pytest.approx(p.k * -A + p.b, abs=1e-4) and dphi[0] == pytest.approx(p.k, abs=1e-4)
+    for de in (-0.15, 0.15):
+        sim = leapsim.simulate(ROBOT, dict(f, e_pump=p.e_pump + de), release="tick", correct=True)
+        assert sim["caught"] and sim["within_limits"], (de, sim)
+    # from rest at e_pump it releases where the plan does: theta1' within 0.5 % (a 0.1 ms step: RK4 at 1 ms loses
+    # 0.5 % over the jump of phi'' at the catch angle)
+    sim = leapsim.simulate(ROBOT, f, release="exact", dt=1e-4)
+    assert sim["caught"] and sim["release"][2] == pytest.approx(p.dtheta10, rel=5e-3), sim
+
+
+def test_a_plan_whose_fallback_sits_near_a_fold_of_the_catch_is_refused():
+    # the default course's leap 2 (4 m, +0.5 m) after leap 1's catch: its plan on the way, from a back extreme,
+    # needed an in-flight correction of -0.39 rad with the pump 0.3 J short and had no catch 0.45 J short; under the
+    # realistic profile it missed by 25 mm (docs/control.md). It is not planned on the way: the traverse flies the
+    # take-off planner's plan of that leap
+    from ricochet.plan.ricochet import FALLBACK_PUMP_ERROR
+    _, cs = _after(2.5, -0.5)
+    seed = plan_takeoff(4.0, 0.5, robot=ROBOT, e_start=catch.pump_start_level(ROBOT, cs))
+    for sd in (None, seed):
+        try:
+            p = plan_ricochet(4.0, 0.5, cs.state(), robot=ROBOT, seed=sd, search=False)
+        except InfeasibleCourse as e:
+            assert "no take-off on the way" in str(e)
+            continue
+        for sg in (-1, 1):   # whatever is planned keeps its fallback's correction within the margin
+            sim = leapsim.simulate(ROBOT, dict(p.fields(), e_pump=p.e_pump + sg * FALLBACK_PUMP_ERROR),
+                                   release="tick", correct=True)
+            assert sim["caught"] and abs(sim["correction"]["dtheta2f"]) <= 0.3, sim
+
+
 def test_starts_it_cannot_take_off_from_are_refused_with_a_reason():
     seed = plan_takeoff(2.5, 0.5, robot=ROBOT)
     with pytest.raises(InfeasibleCourse, match="finite"):
@@ -62,25 +104,24 @@ def test_starts_it_cannot_take_off_from_are_refused_with_a_reason():
 
 def test_the_course_chain_takes_off_on_the_way_after_catches_below_the_wrap():
     course = Course("ricochet", [(0.0, 0.0), (2.5, 0.5), (5.0, 1.0), (8.0, 1.0)])
-    plans, blobs, failure, fallbacks = plan_course(course, 1, lambda s: None)
+    plans, blobs, failure = plan_course(course, 1, lambda s: None)
     assert failure is None and len(plans) == 3
-    assert plans[0].get("start") is None and fallbacks[0] is None   # from rest
+    assert plans[0].get("start") is None   # from rest
     ew = catch.wrap_energy(ROBOT)
     on_the_way = 0
-    for prev, p, blob, fb in zip(plans, plans[1:], blobs[1:], fallbacks[1:]):
+    for prev, p, blob in zip(plans, plans[1:], blobs[1:]):
         cs = catch.after_plan(ROBOT, prev)
         flags = container.decode(blob)["flags"]
         if p.get("start") is not None:
             on_the_way += 1
             assert cs.energy < ew and p["start"] == pytest.approx(list(cs.state()))
-            assert flags & container.FLAG_ON_THE_WAY and fb is not None
-            assert container.decode(fb[1])["flags"] == container.FLAG_C1   # its fallback: from a back extreme
+            assert flags & container.FLAG_ON_THE_WAY
         else:
-            assert not flags & container.FLAG_ON_THE_WAY and fb is None
+            assert not flags & container.FLAG_ON_THE_WAY
     assert on_the_way >= 1
     # --no-ricochet: every leap from a back extreme
-    plans2, blobs2, _, fbs2 = plan_course(course, 1, lambda s: None, ricochet=False)
-    assert all(p.get("start") is None for p in plans2) and fbs2 == [None] * 3
+    plans2, blobs2, _ = plan_course(course, 1, lambda s: None, ricochet=False)
+    assert all(p.get("start") is None for p in plans2)
 
 
 def test_the_takeoff_command_plans_on_the_way_after_a_plan(tmp_path):

@@ -1,7 +1,7 @@
 """The take-off on the way end to end (issue 13: the landing swing is the next take-off): `ricochet traverse`
 plans each leap after a catch below e_wrap from the state that catch leaves, queues it with ARM_NEXT, and the
-firmware takes off on the catch's forward swing; a take-off on the way the firmware gives back unflown is flown from
-a back extreme instead (the host's fallback), and --no-ricochet flies every leap from a back extreme."""
+firmware takes off on the catch's forward swing; one that heads off its release is flown from a back extreme on its
+own table instead (the firmware's fallback), and --no-ricochet flies every leap from a back extreme."""
 import json
 import subprocess
 import sys
@@ -37,6 +37,7 @@ def test_short_leaps_take_off_on_the_swing_the_catch_leaves(sil_bin, tmp_path):
     # (4792085: 3.02-3.23 s, 0.848 m/s); on the way it releases 0.3-0.6 s after the catch
     quick = [t for t in on_bar if t < 1.0]
     assert len(quick) >= 2, (on_bar, [e for e in s["events"] if "plan" in e[1]])
+    assert sum(bool(r["achieved"]["on_the_way"]) for r in s["leaps"][1:]) == len(quick)   # the report says which
     assert s["metrics"]["course_speed_m_s"] >= 1.0, s["metrics"]
     assert any("armed for bar" in e[1] for e in s["events"])   # queued during the leap before (ARM_NEXT)
     # the same course with every leap from a back extreme
@@ -47,16 +48,36 @@ def test_short_leaps_take_off_on_the_swing_the_catch_leaves(sil_bin, tmp_path):
     assert s2["metrics"]["course_speed_m_s"] < s["metrics"]["course_speed_m_s"]
 
 
-def test_a_take_off_on_the_way_given_back_is_flown_from_a_back_extreme(sil_bin, tmp_path):
-    # the default course's first two leaps: leap 2 (4 m, +0.5 m) is planned on the way from leap 1's catch, and the
-    # firmware gives it back (its release heads 6-9 % off in z at the end of the steering): the host arms its take-off
-    # from a back extreme, which is caught
-    p, s = traverse(tmp_path, [(0.0, 0.0), (2.5, -0.5), (6.5, 0.0)])
+def _start_energy(tmp_path, leap):
+    return json.loads((tmp_path / "report" / "sil_summary.json").read_text())["leaps"][leap]["start_energy"]
+
+
+def test_a_take_off_on_the_way_that_heads_off_is_flown_from_a_back_extreme_on_its_own_table(sil_bin, tmp_path):
+    # three 3 m leaps on the level: leap 3 is planned on the way from leap 2's catch, queued in time (5x real time),
+    # entered, and its release heads off in z at the end of the steering, so the firmware flies the same plan from a
+    # back extreme instead (phase.c rico_fall_back): its table goes on below the catch back to the pump constraint,
+    # the start pass finds its rest start there, and the leap is caught with no word from the host
+    p, s = traverse(tmp_path, [(0.0, 0.0), (3.0, 0.0), (6.0, 0.0), (9.0, 0.0)], "--realtime", "5")
     assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
     ev = [e[1] for e in s["events"]]
-    given = [e for e in ev if "given back" in e or "not armed by its catch" in e]
-    quick = s["leaps"][1]["achieved"]["on_bar_s"] < 1.0
-    assert quick or given, ev   # either way the leap is flown and caught
-    if given:
-        assert "back extreme instead" in given[0]
-        assert s["leaps"][1]["planned"]["strategy"] != "ricochet"   # the report shows the plan flown
+    assert s["leaps"][2]["planned"]["strategy"] == "ricochet"   # the plan flown is the one made on the way
+    assert "plan 3 armed for bar 2 (at its catch)" in ev, ev
+    fell = [e for e in ev if e.startswith("plan 3: its take-off on the way flown from a back extreme instead")]
+    assert fell and s["leaps"][2]["achieved"]["on_the_way"] is False, ev
+    after = ev[ev.index(fell[0]):]
+    assert not any(e.startswith("plan 3 ") and "armed" in e for e in after), after   # nothing re-armed
+    # the pump's target is the plan's rest start: the firmware's pass finds the planner's
+    se = _start_energy(tmp_path, 2)
+    assert abs(se["flown_J"] - se["plan_J"]) < 0.1, se
+    assert s["leaps"][1]["achieved"]["on_the_way"] is True   # (leap 2 took off on the way)
+
+
+def test_a_take_off_on_the_way_armed_too_late_is_pumped_for_on_the_same_plan(sil_bin, tmp_path):
+    # --dwell 1: each plan armed after 1 s on its bar, when the swing the catch left has turned back: the plan made
+    # on the way is flown from a back extreme on its own table, caught, and the course goes on
+    p, s = traverse(tmp_path, [(0.0, 0.0), (3.0, 0.5), (6.0, 1.0)], "--dwell", "1")
+    assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
+    assert s["leaps"][1]["planned"]["strategy"] == "ricochet"
+    assert s["leaps"][1]["achieved"]["on_the_way"] is False and s["leaps"][1]["achieved"]["on_bar_s"] > 1.0
+    se = _start_energy(tmp_path, 1)
+    assert abs(se["flown_J"] - se["plan_J"]) < 0.1, se

@@ -128,7 +128,7 @@ def test_a_short_course_on_a_robot_that_is_not_the_model(sil_bin, tmp_path):
     assert 0.0175 <= found["jaw_time_b_s"]["identified"] <= 0.0185   # measured within a period above the truth
     # gripper a, free after the first catch: its jaws are timed while the robot pumps on bar 1; a take-off on the
     # way leaves no pump there (the catch then closes on robot.json's time: control.md, "What is not done")
-    if s["leaps"][1]["planned"]["strategy"] == "ricochet":
+    if s["leaps"][1]["achieved"]["on_the_way"]:
         assert found["jaw_time_a_s"]["identified"] is None
     else:
         assert 0.0175 <= found["jaw_time_a_s"]["identified"] <= 0.0185
@@ -194,10 +194,12 @@ def test_a_refused_plan_is_made_again_below_the_barrier_and_flown(sil_bin, tmp_p
 
 def test_a_climb_from_the_swing_that_settles_short_still_takes_off(sil_bin, tmp_path):
     """Realistic plant 34 of the 50 (perturb.draw("realistic", 34, 7, robot.json)), the default course's first two
-    leaps, seed 1034: the robot refuses the belief's plan 2 (ERR_RANGE), the host plans it for the identified robot,
-    and the climb from the landing swing settles 0.3 J short of that plan's start (friction its level law does not
-    see): before the climb's integral action (swing.c CLIMB_SETTLED) it pumped there until the SIL's 103 s ran out,
-    never releasing and never faulting. Now leap 2 is released (caught or missed, a defined end either way)."""
+    leaps, seed 1034: the robot does not arm the belief's plan 2, queued for bar 1, at the catch (its model, with the
+    mass leap 1 measured, puts the plan above 0.97 of its barrier); the host sees none armed on the bar, arms it
+    there, gets ERR_RANGE and plans it again, and the climb from the landing swing settles 0.3 J short of that plan's
+    start (friction its level law does not see): before the climb's integral action (swing.c CLIMB_SETTLED) it
+    pumped there until the SIL's 103 s ran out, never releasing and never faulting. Now leap 2 is released (caught or
+    missed, a defined end either way)."""
     from ricochet.sim import perturb
     belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
     plant = tmp_path / "plant.json"
@@ -206,6 +208,8 @@ def test_a_climb_from_the_swing_that_settles_short_still_takes_off(sil_bin, tmp_
                          "--no-animation")
     leaps = json.loads((rep / "sil_summary.json").read_text())["leaps"]
     assert len(leaps) == 2, p.stdout + p.stderr
+    ev = [e[1] for e in s["events"]]
+    assert any("made again" in e for e in ev), ev   # refused, planned again (not left queued and unarmed)
     assert leaps[1]["t_release"] is not None, leaps[1]
     # (a miss: the firmware's MISSED_CATCH, or the SIL's own "falling" when the CoM drops 5 m before its grace for
     # naming the fault is over)

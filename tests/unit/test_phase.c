@@ -456,6 +456,32 @@ static void test_takeoff_stall_pumps_again(void **st)
     assert_true(entered(&L, RC_PHASE_FLIGHT) < 0);
 }
 
+/* A plan made to take off on the way (RC_PLAN_FLAG_ON_THE_WAY) armed with no swing after a catch to take off on
+ * (here from hanging): the same plan is pumped for and flown from a back extreme, and caught; it is not dropped. */
+static void test_a_plan_on_the_way_armed_too_late_is_flown_from_a_back_extreme(void **st)
+{
+    (void)st;
+    static loop_t L;
+    loop_init(&L);
+    static leap_plan_t lp;
+    build_plan(&lp, 33, 1.5, 0.5, 0.4, 0.8);
+    lp.plan.flags |= RC_PLAN_FLAG_ON_THE_WAY;
+    sim_add_bar(&L.sim, lp.bar_x, lp.bar_y);
+    L.sim.target_bar = 1;
+    run_for(&L, 500);
+    L.armed = &lp.plan;
+    assert_true(run_until(&L, RC_PHASE_PUMP, 3));
+    assert_false(L.events & RC_EV_LEAP_DONE);
+    assert_true(run_until(&L, RC_PHASE_TAKEOFF, 40000));
+    assert_false(L.beh.rico);   /* from the back extreme, not steered */
+    assert_true(run_until(&L, RC_PHASE_FLIGHT, 3000));
+    assert_false(L.events & RC_EV_LEAP_DONE);
+    assert_true(run_until(&L, RC_PHASE_SWING, 2000));
+    assert_int_equal(L.sim.catches, 1);
+    assert_true(L.sim.miss_at_close <= 0.02);
+    assert_int_equal(L.beh.rico_fallbacks, 0u);   /* (not one that headed off: it never took off on the way) */
+}
+
 /* The bar is not where the plan says: the catch window passes, missed-catch fault, both grippers closed. */
 static void test_missed_catch(void **st)
 {
@@ -780,6 +806,7 @@ int main(void)
         cmocka_unit_test(test_plan_missing_or_invalid),
         cmocka_unit_test(test_takeoff_never_releases_without_plan),
         cmocka_unit_test(test_takeoff_stall_pumps_again),
+        cmocka_unit_test(test_a_plan_on_the_way_armed_too_late_is_flown_from_a_back_extreme),
         cmocka_unit_test(test_missed_catch),
         cmocka_unit_test(test_abort_in_air_and_air_faults),
     };

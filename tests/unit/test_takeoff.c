@@ -203,7 +203,8 @@ static void test_unreachable_rate_fails(void **state)
     while (rc_to_start_step(&s, &m.hang, &tab, 2u) == RC_TO_START_RUNNING)
         calls++;
     assert_int_equal(s.state, RC_TO_START_FAILED);
-    assert_true(calls >= STEPS / 2u - 2u);
+    assert_true(s.th <= PLANS[0].theta1_to - 0.3f + 0.5f * s.h);   /* the range spent, */
+    assert_true(s.n_rec <= STEPS + 1u && calls >= (s.n_rec - 1u) / 2u - 1u);   /* within its steps, 2 a call */
     rc_to_start_begin(&s, &m.hang, &tab, PLANS[0].theta10, PLANS[0].dtheta10, PLANS[0].theta10, STEPS);
     assert_int_equal(s.state, RC_TO_START_FAILED);
 }

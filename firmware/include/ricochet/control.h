@@ -25,14 +25,16 @@ void rc_table_eval(const rc_table_t *t, float x, float *y, float *dy, float *ddy
  * dz/dtheta1 = -(2 b / a) z - c / a. From rest at theta_s it reaches the release angle theta10 with
  *     z(theta10) = int_{theta_s}^{theta10} (-c / a) W ds,   W(s) = exp(-int_s^{theta10} 2 b / a),
  * so one pass backwards from theta10 gives the release rate of every start: the start at which this robot
- * releases at the plan's theta10' is where the integral reaches the plan's z. Spread over ticks (the budget). */
+ * releases at the plan's theta10' is where the integral reaches the plan's z. Spread over ticks (the budget).
+ * The pass steps are a whole fraction of the table's segments, from its end, and each step's integrand is taken at
+ * its midpoint: phi'' jumps at the table's nodes (by 15 /rad^2 at the catch angle of a take-off on the way), and
+ * a trapezoid step across or onto a jump put that start 1 J low, where the midpoints are within 0.01 J. */
 typedef enum { RC_TO_START_IDLE, RC_TO_START_RUNNING, RC_TO_START_FOUND, RC_TO_START_FAILED } rc_to_start_state_t;
 #define RC_TO_START_REC 321u  /* samples of the pass kept (its n + 1 at most): the release from any state on it */
 typedef struct {
     float th, lo, h;          /* the pass's present angle, its lowest, its step (> 0, taken downwards) */
     float th10;               /* where it began */
     float R, I;               /* int_th^th10 2b/a, int_th^th10 (-c/a) W */
-    float r, f;               /* 2b/a and (-c/a) W at th */
     float z_rel;              /* the plan's theta10'^2 / 2 */
     float th_start;           /* the answer (FOUND) */
     bool found;               /* th_start is known (the pass goes on to th_lo, keeping R and I) */
@@ -40,8 +42,9 @@ typedef struct {
     float rec_R[RC_TO_START_REC], rec_I[RC_TO_START_REC];
     rc_to_start_state_t state;
 } rc_to_start_t;
-/* A pass from the release (theta10, dtheta10 > 0) down to th_lo in n steps, on the hanging dynamics d along the
- * take-off table (one evaluation here, the steps in rc_to_start_step with the same d and tab). */
+/* A pass from the release (theta10, dtheta10 > 0; the table's end) down to th_lo in at most n steps, on the
+ * hanging dynamics d along the take-off table (one evaluation here, the steps in rc_to_start_step with the same d
+ * and tab). */
 void rc_to_start_begin(rc_to_start_t *s, const rc_dyn_t *d, const rc_table_t *tab, float th10, float dth10,
                        float th_lo, unsigned n);
 /* At most `steps` steps of the pass; returns the state (FOUND or FAILED once it has reached th_lo or a point

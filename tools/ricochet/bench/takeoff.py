@@ -87,8 +87,9 @@ def timing(robot, courses, plain, es):
 
 def on_the_way(robot, n=N_RANDOM, seed=SEED):
     """A chain of n short leaps (d ~ U[2.5, 4] m, h ~ U[-0.5, 0.5] m), each planned as the traverse does after the
-    one before: from the swing level its catch leaves, and on the way (ricochet.plan.ricochet) when that catch is
-    below e_wrap and moving forwards; wall time per leap, both plans together, and of the plan on the way alone."""
+    one before (cli/traverse.py _plan_one): on the way (ricochet.plan.ricochet, seeded from the warm-start table)
+    when that catch is below e_wrap and moving forwards, else (or when that finds none) from the swing level the
+    catch leaves; wall time per leap, and of the plans on the way alone."""
     from ricochet.plan.ricochet import MIN_START_RATE, plan_ricochet
     rng = np.random.default_rng(seed + 1)
     gaps = [(float(d), float(h)) for d, h in zip(rng.uniform(2.5, 4.0, n), rng.uniform(-0.5, 0.5, n))]
@@ -98,21 +99,22 @@ def on_the_way(robot, n=N_RANDOM, seed=SEED):
     for d, h in gaps[1:]:
         cs = catch.after_plan(robot, prev)
         t0 = time.perf_counter()
-        plan = plan_takeoff(d, h, robot=robot, e_start=catch.pump_start_level(robot, cs))
+        plan = None
         if cs.energy < ew and cs.dtheta1 >= MIN_START_RATE:
             tried += 1
-            t1 = time.perf_counter()
             try:
-                plan = plan_ricochet(d, h, cs.state(), robot=robot, seed=plan, search=False)
+                plan = plan_ricochet(d, h, cs.state(), robot=robot, search=False)
+                rico_s.append(time.perf_counter() - t0)
             except InfeasibleCourse:
                 pass
-            rico_s.append((time.perf_counter() - t1, plan.start is not None))
+        if plan is None:
+            plan = plan_takeoff(d, h, robot=robot, e_start=catch.pump_start_level(robot, cs))
         leap_s.append(time.perf_counter() - t0)
         prev = plan
-    return {"n": len(gaps) - 1, "tried": tried, "planned": sum(ok for _, ok in rico_s),
+    return {"n": len(gaps) - 1, "tried": tried, "planned": len(rico_s),
             "leap_median_s": statistics.median(leap_s), "leap_max_s": max(leap_s),
-            "rico_median_s": statistics.median(t for t, _ in rico_s) if rico_s else float("nan"),
-            "rico_max_s": max((t for t, _ in rico_s), default=float("nan"))}
+            "rico_median_s": statistics.median(rico_s) if rico_s else float("nan"),
+            "rico_max_s": max(rico_s, default=float("nan"))}
 
 
 WEIGHTS = (0.2, 0.5, 1.0, 2.0)
@@ -176,11 +178,12 @@ def main(argv=None):
          f" {v['pump_median_J']:.1f} |" for k, v in tm.items()] + [
         "",
         f"Planning a chain of {ow['n'] + 1} short leaps (`numpy.random.default_rng({SEED + 1})`, d ~ U[2.5, 4] m, "
-        "h ~ U[-0.5, 0.5] m) as the traverse does after each catch: from the swing level it leaves (`plan_takeoff`"
-        "(e_start)), and on the way (`ricochet.plan.ricochet.plan_ricochet`, seeded by that plan) when the catch is "
-        f"below e_wrap and moving forwards: {ow['tried']} of {ow['n']} leaps tried on the way, {ow['planned']} planned "
-        f"so; wall time per leap (both plans) median {ow['leap_median_s']:.3f} s, max {ow['leap_max_s']:.2f} s; the "
-        f"plan on the way alone median {ow['rico_median_s']:.3f} s, max {ow['rico_max_s']:.2f} s.",
+        "h ~ U[-0.5, 0.5] m) as the traverse does after each catch: on the way (`ricochet.plan.ricochet.plan_ricochet`"
+        ", seeded from the warm-start table; its fallback from a back extreme is on its own table) when the catch is "
+        "below e_wrap and moving forwards, else, or when none is found, from the swing level it leaves (`plan_takeoff`"
+        f"(e_start)): {ow['tried']} of {ow['n']} leaps tried on the way, {ow['planned']} planned so; wall time per "
+        f"leap median {ow['leap_median_s']:.3f} s, max {ow['leap_max_s']:.2f} s; the plans on the way alone median "
+        f"{ow['rico_median_s']:.3f} s, max {ow['rico_max_s']:.2f} s.",
         "",
         "The start weight (`plan_takeoff(start_weight=...)`, default 0.5) over the first 16 of those courses: peak "
         "torque against the plan without e_start (rise), |e_pump - e_start| with it (pump) and without it:",

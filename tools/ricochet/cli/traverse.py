@@ -42,12 +42,10 @@ DEFAULT_DWELL = 0.0
 PLAN_ID_BASE = 0x7A000000   # plan ids: base + leap number (1-based), distinct per leap, same on every run
 REPLAN_ID = 0x1000          # ... plus this for a leap planned again for the identified robot
 REFUSED_ID = 0x2000         # ... or this for one planned again, lower, after the robot refused it (ERR_RANGE)
-FALLBACK_ID = 0x4000        # ... or this for the take-off from a back extreme of a leap planned to take off on the
-#                             way, armed when the robot gives that one back unflown (phase.c rico_give_up)
-AFTER_ID = 0x8000           # ... or this for the leap after one flown from its fallback, planned again from that catch
 ARM_NEXT_WAIT_S = 0.25      # wall seconds an ARM_NEXT waits for its answer before it is asked again
-GIVE_UP_WAIT_S = 0.3        # robot seconds after an arm before a plan missing from the status, with the robot
-#                             swinging on the same bar, counts as given back (not a status from before the arm)
+QUEUED_WAIT_S = 0.3         # robot seconds after a catch before a plan queued for it and not shown armed counts as
+#                             refused there (the robot arms it on the catch's tick if it can fly it; else an ARM
+#                             gets the reason, e.g. ERR_RANGE for the mass the flight measured)
 # A plan the robot refuses to arm (ERR_RANGE: its model, with the mass its flight measured, puts the plan's pump
 # target above 0.97 of going over the bar, phase.c E_CAP_FRAC; the planner keeps 0.95 of the belief's barrier,
 # Margins.energy_frac) is made again below this fraction of the barrier: room for a barrier 5 % lower than the
@@ -93,11 +91,11 @@ def add_arguments(p):
 
 # ---------------------------------------------------------------------------------------------------- planning
 def _plan_one(job):
-    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds, fallback). job = (index,
-    d, h) or (index, d, h, e_start): the swing level the leap's pump starts from; or (index, d, h, e_start, start):
-    the state the previous catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; the
-    plan from e_start is its seed, and the leap's plan when there is none). fallback: (plan, container) of that plan
-    from e_start when the leap's plan takes off on the way (the robot may give that one back unflown), else None."""
+    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds). job = (index, d, h)
+    or (index, d, h, e_start): the swing level the leap's pump starts from; or (index, d, h, e_start, start): the
+    state the previous catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; seeded from
+    the warm-start table; its fallback, from a back extreme on the same table, is the firmware's own); the plan from
+    e_start when there is none."""
     i, d, h = job[:3]
     e_start = job[3] if len(job) > 3 else None
     start = job[4] if len(job) > 4 else None
@@ -106,21 +104,20 @@ def _plan_one(job):
     from ricochet.plan.ricochet import plan_ricochet
     t0 = time.perf_counter()
     robot = load()
-    try:
-        plan = plan_takeoff(d, h, robot=robot, e_start=e_start)
-    except (InfeasibleCourse, ValueError) as e:
-        return i, None, None, str(e), time.perf_counter() - t0, None
-    fallback = None
+    plan = None
     if start is not None:
         try:
-            rico = plan_ricochet(d, h, start, robot=robot, seed=plan, search=False)
-            rico.e_start = e_start
-            fallback = (plan.to_json(), encode_container(plan.fields(), plan_id=PLAN_ID_BASE + FALLBACK_ID + i + 1))
-            plan = rico
+            plan = plan_ricochet(d, h, start, robot=robot, search=False)
+            plan.e_start = e_start
         except InfeasibleCourse:
             pass   # the take-off from a back extreme: the robot swings a period more on this bar
+    if plan is None:
+        try:
+            plan = plan_takeoff(d, h, robot=robot, e_start=e_start)
+        except (InfeasibleCourse, ValueError) as e:
+            return i, None, None, str(e), time.perf_counter() - t0
     return i, plan.to_json(), encode_container(plan.fields(), plan_id=PLAN_ID_BASE + i + 1), None, \
-        time.perf_counter() - t0, fallback
+        time.perf_counter() - t0
 
 
 def _results(gaps, jobs):
@@ -149,8 +146,8 @@ def _chained(gaps, ricochet=True, first=0, prev=None):
     """The leaps planned one after the other, each from the swing the previous catch leaves (the landing swing is
     the next take-off): leap 1 from rest, leap i + 1 from ricochet.plan.catch's prediction of leap i's impact; with
     ricochet, a take-off on the way from that state when the catch leaves no landing to do (below e_wrap) and a
-    swing forwards to take off on. first, prev: from leap `first` on, after the plan `prev` of the leap before it
-    (the chain made again once a leap flies another plan than the one it was planned with)."""
+    swing forwards to take off on (flown from a back extreme instead, it releases the same, so the chain stands).
+    first, prev: from leap `first` on, after the plan `prev` of the leap before it."""
     from ricochet.params import load
     robot, e_start, start = load(), 0.0, None
     if prev is not None:
@@ -176,15 +173,14 @@ def _start_after(robot, plan, ricochet=True):
 
 
 def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None):
-    """Plans the leaps in order of need; returns (plans, blobs, failure, fallbacks): the plans of the leaps before the first
+    """Plans the leaps in order of need; returns (plans, blobs, failure): the plans of the leaps before the first
     that cannot be planned, and failure = (index, reason) for that one (None when all were planned). chain: each
     leap planned for the swing level the previous one leaves (plan_takeoff's e_start), in order; else each alone
-    (in parallel over `jobs` processes). fallbacks: per leap, (plan, container) of its take-off from a back extreme
-    when its plan takes off on the way, else None. first, prev: plan from leap `first` on, after plan `prev`."""
+    (in parallel over `jobs` processes). first, prev: plan from leap `first` on, after plan `prev`."""
     gaps = course.gaps()
-    plans, blobs, failure, fallbacks = [], [], None, []
+    plans, blobs, failure = [], [], None
     results = _chained(gaps, ricochet, first, prev) if chain else _results(gaps, jobs)
-    for i, plan, blob, reason, dt, fb in results:
+    for i, plan, blob, reason, dt in results:
         d, h = gaps[i]
         if plan is None:
             say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): cannot be planned: {reason}")
@@ -199,8 +195,7 @@ def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None
             f"{plan['peak_torque']:.1f} N m ({dt:.1f} s)")
         plans.append(plan)
         blobs.append(blob)
-        fallbacks.append(fb)
-    return plans, blobs, failure, fallbacks
+    return plans, blobs, failure
 
 
 # ---------------------------------------------------------------------------------------------------- the run
@@ -248,21 +243,13 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, fallbacks=None,
-                 course=None, ricochet=True):
+    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None):
         self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
         self.gaps, self.replan = gaps, replan
-        # the plans flown (the report's), and per leap the take-off from a back extreme to arm when the robot gives a
-        # take-off on the way back unflown; then the later leaps are planned again after it (course, ricochet)
-        self.plans = plans if plans is not None else [None] * len(self.blobs)
-        self.fallbacks = list(fallbacks) if fallbacks else [None] * len(self.blobs)
-        self.course, self.ricochet = course, ricochet
-        self.fell_back = set()       # leaps whose take-off on the way the robot gave back
-        self.pending = {}            # leap -> (future, wall start): planned again after its predecessor's fallback
-        self.pool = None
+        self.plans = plans if plans is not None else [None] * len(self.blobs)   # the plans flown (the report's)
         self.t_armed = None          # robot time of the last arm
+        self.fell_back = set()       # leaps whose take-off on the way the firmware flew from a back extreme instead
         self.t_bar = 0.0             # robot time the robot came to its present bar (leaps_done changed)
-        self.seen_armed = set()      # leaps whose plan the status has shown armed
         self.ids = [PLAN_ID_BASE + i + 1 for i in range(len(blobs))]
         # the robot the firmware identified on bar 0 (TelIdent: A, C, P, Q, while its TelIdentFit says it flies
         # it): a plan made for the belief that it refuses for that robot is made again for it; with replan, every
@@ -325,65 +312,23 @@ class Follower:
                     + f" ({time.perf_counter() - t0:.2f} s)")
         return True
 
-    def _fall_back(self, i, why="the take-off on the way given back unflown"):
-        """Leap i's take-off on the way was given back unflown (phase.c rico_give_up: the swing passed before it
-        could start, or it headed off its release), or cannot be flown (the robot is on its bar before it could be
-        armed for the catch): its take-off from a back extreme goes in its place, and the next leap is planned again
-        after that one (its swing starts from that catch)."""
-        fb_plan, fb_blob = self.fallbacks[i]
-        self.fell_back.add(i)
-        self.seen_armed.discard(i)
-        self.plans[i], self.blobs[i] = fb_plan, fb_blob
-        self.ids[i] = PLAN_ID_BASE + FALLBACK_ID + i + 1
-        self.fallbacks[i] = None
-        self._event(f"plan {i + 1}: {why}; its take-off from a back extreme instead")
-        if self.course is not None and i + 1 < len(self.blobs):
-            # the next leap starts from this one's catch: planned again in another process while this one flies
-            # (its download waits for it); the later ones stand (a take-off on the way that no longer fits its
-            # catch is given back in turn)
-            self._replan_after(i, fb_plan)
-        self.loaded, self.armed = i, i   # download it, then arm it
-
-    def _replan_after(self, i, plan):
-        from ricochet.params import load
-        e_start, start = _start_after(load(), plan, self.ricochet)
-        d, h = self.course.gaps()[i + 1]
-        job = (i + 1, d, h, e_start) + ((start,) if start is not None else ())
-        try:
-            if self.pool is None:
-                self.pool = ProcessPoolExecutor(max_workers=1)
-            self.pending[i + 1] = (self.pool.submit(_plan_one, job), time.perf_counter())
-        except OSError:   # no process pool here: plan it now
-            self.pending[i + 1] = (None, time.perf_counter())
-            self._replanned(i + 1, _plan_one(job))
-
-    def _replanned(self, j, res):
-        t0 = self.pending.pop(j)[1]
-        _, plan, blob, reason, _, fb = res
-        if plan is None:
-            self._event(f"plan {j + 1}: not made again ({reason}); the one made before stands")
-            return
-        from ricochet.plan.takeoff import encode_container
-        from ricochet.can import container
-        self.ids[j] = PLAN_ID_BASE + AFTER_ID + j + 1
-        f = container.decode(blob)
-        f["plan_id"] = self.ids[j]
-        self.plans[j], self.blobs[j], self.fallbacks[j] = plan, container.encode(f), fb
-        self._event(f"plan {j + 1} made again from the catch before it ({time.perf_counter() - t0:.2f} s)")
-
     def on_frame(self, name, s):
         if name == "Status":
             ph = PHASES[s["phase"]] if s["phase"] < len(PHASES) else str(s["phase"])
             if ph != self.phase:
                 self._event(f"phase {ph}" + (f" ({FAULTS[s['fault']]})" if s["fault"] else ""))
+                j = s["leaps_done"]
+                if self.phase == "TAKEOFF" and ph == "PUMP" and j < len(self.plans) and self.plans[j] \
+                        and self.plans[j].get("start"):
+                    # phase.c rico_fall_back: heading off its release, pumped for from a back extreme, same plan
+                    self.fell_back.add(j)
+                    self._event(f"plan {j + 1}: its take-off on the way flown from a back extreme instead")
                 if ph == "SWING":
                     self.t_swing = self.t_robot
             self.phase, self.fault = ph, s["fault"]
             if s["leaps_done"] != self.leaps_done:
                 self.t_bar = self.t_robot
             self.leaps_done, self.armed_id = s["leaps_done"], s["armed_plan_id"]
-            if self.leaps_done < len(self.ids) and self.armed_id == self.ids[self.leaps_done]:
-                self.seen_armed.add(self.leaps_done)
         elif name == "TelDrive":
             self.energy = s["energy"]
         elif name == "TelIdent" and self.leaps_done == 0:
@@ -399,21 +344,13 @@ class Follower:
         if self.failure:
             return
         n = len(self.blobs)
-        for j, (fut, _) in list(self.pending.items()):
-            if fut is not None and fut.done():
-                self._replanned(j, fut.result())
-            elif self.leaps_done >= j:   # the robot is on its bar already: the plan made before stands
-                fut.cancel()
-                del self.pending[j]
-                self._event(f"plan {j + 1}: not made again in time for its bar; the one made before stands")
-        # the take-off on the way of this bar's leap given back unflown: the status showed its plan armed and now
-        # shows none, on the same bar, swinging (or, given back in its first tick, none a while after the catch)
+        # a plan queued for this bar that the robot did not arm at the catch (it cannot fly it as it now knows
+        # itself): armed again on the bar, where the refusal's reason comes back (and ERR_RANGE plans it again)
         j = self.leaps_done
-        if (j < n and self.armed > j and self.fallbacks[j] is not None and self.armed_id == 0
-                and self.phase in ("SWING", "HANG")
-                and (j in self.seen_armed or self.t_robot - self.t_bar > GIVE_UP_WAIT_S)):
-            self._fall_back(j)
-            n = len(self.blobs)
+        if (0 < j < n and self.armed > j and self.armed_id == 0 and self.phase in ("SWING", "HANG")
+                and self.t_robot - self.t_bar > QUEUED_WAIT_S):
+            self._event(f"plan {j + 1}: queued for bar {j}, not armed at its catch; armed on the bar")
+            self.armed = j
         # an arm whose acknowledgement was lost: the robot's status shows the plan armed, or its leap flown (the
         # retried arm then met ERR_PHASE, and the traverse waited for an arm that had happened)
         while self.armed < self.loaded and (self.leaps_done > self.armed or self.armed_id == self.ids[self.armed]):
@@ -424,7 +361,7 @@ class Follower:
         # the transfer is done before the catch it waits for: at 20x real time it takes 0.2-1.2 s of robot time, a
         # take-off on the way and its flight about 1 s), not in flight (its ticks have no room for the frames)
         i = self.loaded
-        if i < n and i not in self.pending and self.armed == i and self.leaps_done >= i - 2 \
+        if i < n and self.armed == i and self.leaps_done >= i - 2 \
                 and self.phase != "FLIGHT":
             try:
                 t0 = time.perf_counter()
@@ -464,12 +401,8 @@ class Follower:
                 if not self._retry(i, "arming of plan", e):
                     self.failure = (i, f"arming of plan {i + 1} failed: {e}")
             return
-        # arm plan i on bar i, in a safe phase, after the dwell on a newly caught bar (a take-off on the way only at
-        # the catch: on the bar, its take-off from a back extreme)
-        if i < self.loaded and self.leaps_done == i and self.phase in ("HANG", "SWING") and i > 0 \
-                and self.fallbacks[i] is not None:
-            self._fall_back(i, "not armed by its catch")
-            return
+        # arm plan i on bar i, in a safe phase, after the dwell on a newly caught bar (a take-off on the way armed
+        # after its catch is flown from a back extreme: the firmware pumps for it on the same table)
         if i < self.loaded and self.leaps_done == i and self.phase in ("HANG", "SWING"):
             settled = self.phase == "HANG" or (self.t_swing is not None and self.t_robot - self.t_swing >= self.dwell)
             if i > 0 and not settled:
@@ -528,7 +461,7 @@ def _stop(proc, sig=signal.SIGTERM, wait=5.0):
         proc.wait()
 
 
-def fly(course, blobs, flown_bars, out, args, progress, plans=None, fallbacks=None):
+def fly(course, blobs, flown_bars, out, args, progress, plans=None):
     """Starts the SIL on the bus for the flyable bars, follows and commands it; returns a dict of what happened."""
     from ricochet.can import protocol
     protocol.database()   # load the DBC before the simulated clock starts
@@ -564,8 +497,7 @@ def fly(course, blobs, flown_bars, out, args, progress, plans=None, fallbacks=No
     try:
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
-            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans,
-                         fallbacks=fallbacks, course=course, ricochet=not args.no_ricochet)
+            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans)
             last_frame = time.monotonic()
             while proc.poll() is None:
                 got = False
@@ -587,8 +519,6 @@ def fly(course, blobs, flown_bars, out, args, progress, plans=None, fallbacks=No
                     f.failure = (min(f.armed, max(n - 1, 0)), f"no frame from the robot for {STALL_S:g} s")
                     break
             progress.done()
-            if f.pool is not None:
-                f.pool.shutdown(wait=False, cancel_futures=True)
             res.update(events=f.events, failure=f.failure, download_ms=f.download_ms, blobs=f.blobs,
                        fell_back=sorted(f.fell_back),
                        telemetry={"leaps_done": f.leaps_done, "phase": f.phase, "fault": FAULTS[f.fault]
@@ -637,7 +567,7 @@ def run(args):
     say(f"course {course.name}: {len(gaps)} leaps over {len(course.bars)} bars")
     say("planning:")
     t0 = time.monotonic()
-    plans, blobs, plan_failure, fallbacks = plan_course(course, args.jobs, say, chain=not args.no_chain,
+    plans, blobs, plan_failure = plan_course(course, args.jobs, say, chain=not args.no_chain,
                                                          ricochet=not args.no_ricochet)
     plan_s = time.monotonic() - t0
     n_fly = len(blobs)
@@ -650,11 +580,11 @@ def run(args):
     say(f"flying {n_fly} leap(s) in the SIL over CAN (paced at {args.realtime:g}x real time):")
     progress = Progress(n_fly, args.quiet)
     try:
-        res = fly(course, blobs, flown_bars, out, args, progress, plans=plans, fallbacks=fallbacks)
+        res = fly(course, blobs, flown_bars, out, args, progress, plans=plans)
     except (sil.SilError, busmod.BusSpecError, OSError) as e:
         print(f"ricochet traverse: {e}", file=sys.stderr)
         return EXIT_BUS
-    for i, blob in enumerate(res.get("blobs") or []):   # (a leap flown from its fallback: the container it flew)
+    for i, blob in enumerate(res.get("blobs") or []):   # (the containers flown: a leap planned again has its own)
         (out / "plans" / f"leap{i + 1}.bin").write_bytes(blob)
     res.update(plan_s=plan_s, realtime=args.realtime, dwell=args.dwell)
     t0 = time.monotonic()

@@ -338,12 +338,29 @@ def _segment_cubics(x0, x1, y, m):
     return hs, out
 
 
+JUMP_DDPHI = 1.0      # rad^-2: a jump of the take-off table's phi'' at a node that simulate() steps across finely
+JUMP_SUBSTEPS = 10
+
+
+def _jump_nodes(x0, hs, segs):
+    """The table's nodes where phi'' jumps by more than JUMP_DDPHI, ascending."""
+    out = []
+    for i in range(len(segs) - 1):
+        left = (2 * segs[i][2] + 6 * segs[i][3]) / (hs * hs)
+        right = 2 * segs[i + 1][2] / (hs * hs)
+        if abs(left - right) > JUMP_DDPHI:
+            out.append(x0 + (i + 1) * hs)
+    return out
+
+
 def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, flight_dt=None, start=None):
     """Fly one plan in the reduced model the way the firmware does.
 
     Take-off: from rest at the pump's back extreme theta1 = -A (A from plan['e_pump']), or from start =
     (theta1, theta1') on the table (a take-off entered on the way, after a catch), on the take-off table
-    (Hermite), ideal tracking, RK4 with step dt. release='exact': at theta1 = theta10 (located inside the step);
+    (Hermite), ideal tracking, RK4 with step dt, in JUMP_SUBSTEPS steps where a step crosses a node at which phi''
+    jumps by more than JUMP_DDPHI (a take-off on the way's catch angle and transition: one RK4 step across such a
+    jump put the release rate 0.5 % off). release='exact': at theta1 = theta10 (located inside the step);
     release='tick': at the first step ending past it (a firmware ticking every dt).
     Flight: theta2(t) from the flight table (or, with correct=True, the C1 profile re-planned by Newton from the
     reached release state, as the firmware's in-flight correction does), theta1 by RK4 of (6) (Simpson's rule on
@@ -359,6 +376,7 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
     to_m = np.asarray(plan["to_slope"], float)
     x0, x1 = plan["theta1_to"], plan["theta10"]
     hs, segs = _segment_cubics(x0, x1, to_y, to_m)
+    jumps = _jump_nodes(x0, hs, segs)
     last = len(segs) - 1
     w1, w2, w3, g = m.w1, m.w2, m.w3, m.g
     gw4, gw5, w12 = m.g * m.w4, m.g * m.w5, m.w1 + m.w2
@@ -407,6 +425,10 @@ def simulate(robot, plan, dt=1e-3, release="exact", correct=False, tol=1e-3, fli
         max_rate_to = max(max_rate_to, abs(dphi * dth1))
         max_th2 = max(max_th2, abs(phi))
         n1, nd1 = rk4(th1, dth1, dt, dd1)
+        if jumps and any(min(th1, n1) - 1e-9 <= x <= max(th1, n1) + 1e-9 for x in jumps):
+            n1, nd1 = th1, dth1
+            for _ in range(JUMP_SUBSTEPS):
+                n1, nd1 = rk4(n1, nd1, dt / JUMP_SUBSTEPS)
         if nd1 <= 0 and n1 < x1:
             result.update(caught=False, reason="the take-off swing stalls before the release angle",
                           phase_at_end="takeoff", miss_m=float("inf"))

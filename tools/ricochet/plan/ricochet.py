@@ -33,12 +33,30 @@ START_RATE_ERR = 0.005    # the catch's predicted theta1' may be this far off (r
 # swing runs): more room below the limits than from a back extreme at rest, where the table starts on the pump
 # constraint (at 0.9 tau_max the SIL's take-offs on the way sat at the limit for 20-40 ms and missed)
 RICOCHET_MARGINS = Margins(torque=0.6, rate=0.7)
+# the fallback (from a back extreme on the same table) must be caught with the pump this far off its target either
+# way (Margins.pump_error is 0.15 J), with the in-flight correction of theta2f within Margins.corr_theta2f: under
+# the realistic profile the firmware's start pass, on the model it flies, put the start of the default course's
+# leap 2 0.29-0.45 J low (plants 11, 24); checked at 0.15 J that plan released 1.2-1.5 % slow and missed by 25 mm
+# (in the reduced model, 0.3 J low took a correction of -0.39 rad, 0.45 J none: a fold of the catch), where the take-
+# off planner's plan of that leap takes 0.6 J; at 0.4-0.5 J no leap of a stairs course (3 m, +0.5 m) was planned
+FALLBACK_PUMP_ERROR = 0.3
 SEARCH_STARTS = 4        # the take-off planner's seeds tried at most when the seed plan's gives none (each costs
 #                          0.2-0.6 s; ten took up to 4.8 s for no plan)
 ON_TABLE = 1e-9          # rad: the simulations from the catch start this far above its node (the segment above it:
 #                          at the node itself the Hermite evaluation may take the transition's segment below)
-TRANSITION = 1.0         # rad: below the catch angle the table goes back to the pump constraint over this
+TRANSITION = 1.0         # rad: below the catch angle the table goes back to the pump constraint over at most this
+MIN_TRANSITION = 0.2     # ... and at least this: shorter where the fallback's rest start would lie inside it
+REST_CLEAR = 0.05        # rad: the rest start lies at least this far below the transition, on the pump constraint
+#                          (the firmware pumps on that line to its back extreme, then takes off on the table there)
+TABLE_SEEDS = 1          # the warm-start table's plans tried as seeds (without a seed plan): a second one found
+#                          none of 29 chained leaps the first missed, and cost up to 1.3 s
 FALLBACK_BELOW = 2.0     # rad: the fallback's rest start is looked for this far below the catch angle
+
+
+# the quintic p(u) = sum q_k u^k on [0, 1] from (p, p', p'') at 0 and at 1: q = _QUINTIC @ (p0, p0', p0'', p1, p1', p1'')
+_QUINTIC = np.linalg.inv(np.array([
+    [1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 2, 0, 0, 0],
+    [1, 1, 1, 1, 1, 1], [0, 1, 2, 3, 4, 5], [0, 0, 2, 6, 12, 20]], float))
 
 
 class RicochetProblem(_Problem):
@@ -54,6 +72,7 @@ class RicochetProblem(_Problem):
         self.pin_A = -th1
         self.th10_min = th1 + MIN_SPAN
         self.n_table = 64
+        self.transition = TRANSITION
 
     def bounds(self):
         lo, hi = super().bounds()
@@ -69,24 +88,23 @@ class RicochetProblem(_Problem):
         span = th10 - self.start[0]
         m = int((n - 1) * span / (span + TRANSITION)) - 2
         h = span / m
-        return h, m, h * min(round(TRANSITION / h), n - 3 - m)
+        return h, m, h * max(1, min(math.floor(self.transition / h + 1e-9), n - 3 - m))
 
     def shape_at(self, th, A, th10, c):
-        """The shape from the catch angle; below it a C1 cubic back to the pump constraint over about TRANSITION (so
-        the fallback's back extreme, if it lies there, is on the constraint the firmware pumps on), then that
-        line."""
+        """The shape from the catch angle; below it a quintic back to the pump constraint over about TRANSITION,
+        meeting the line and the shape with their slopes and curvatures (C2: no step of the shoulder's torque where
+        the fallback's swing passes them), then that line (so the fallback's back extreme is on the constraint the
+        firmware pumps on)."""
         phi, dphi, ddphi = super().shape_at(th, A, th10, c)
         th1c, th2c = self.start[0], self.start[1]
         T = self.grid(th10)[2]
         t0 = th1c - T
+        dd1 = float(super().shape_at(np.array([th1c]), A, th10, c)[2][0])
+        q = _QUINTIC @ np.array([self.k * t0 + self.b, self.k * T, 0.0, th2c, self.k_line * T, dd1 * T * T])
         u = np.clip((th - t0) / T, 0.0, 1.0)
-        y0, y1, m0, m1 = self.k * t0 + self.b, th2c, self.k * T, self.k_line * T
-        h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-        d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
-        e00, e10, e01, e11 = 12 * u - 6, 6 * u - 4, -12 * u + 6, 6 * u - 2
-        hy = h00 * y0 + h10 * m0 + h01 * y1 + h11 * m1
-        hd = (d00 * y0 + d10 * m0 + d01 * y1 + d11 * m1) / T
-        hdd = (e00 * y0 + e10 * m0 + e01 * y1 + e11 * m1) / T ** 2
+        hy = q[0] + u * (q[1] + u * (q[2] + u * (q[3] + u * (q[4] + u * q[5]))))
+        hd = (q[1] + u * (2 * q[2] + u * (3 * q[3] + u * (4 * q[4] + u * 5 * q[5])))) / T
+        hdd = (2 * q[2] + u * (6 * q[3] + u * (12 * q[4] + u * 20 * q[5]))) / T ** 2
         below, line = th < th1c, th <= t0
         phi = np.where(below, np.where(line, self.k * th + self.b, hy), phi)
         dphi = np.where(below, np.where(line, self.k, hd), dphi)
@@ -103,33 +121,60 @@ class RicochetProblem(_Problem):
         phi, dphi, _ = self.shape_at(grid, A, th10, c)
         return th1_to, grid, phi, dphi
 
-    def rest_start(self, A, th10, c, rel, n=2001):
+    def rest_start(self, A, th10, c, rel, n=2000):
         """The back extreme from which the swing reaches this plan's release along the table and below it (what the
         firmware falls back to: rc_to_start_t over the same table), as (theta1, theta2); None if there is none
-        within FALLBACK_BELOW of the catch angle."""
-        th = np.linspace(-A - FALLBACK_BELOW, th10, n)
-        phi, dphi, ddphi = self.shape_at(th, A, th10, c)
-        D, C, G, _, _ = leapsim.constraint_terms(self.m, th, phi, dphi, ddphi)
+        within FALLBACK_BELOW of the catch angle. phi'' jumps at the catch angle and at both ends of the transition:
+        the panels end there and the integrands are taken at their midpoints (a trapezoid over those jumps put the
+        start's release rate 0.9 % off)."""
+        th1c = self.start[0]
+        t0 = th1c - self.grid(th10)[2]
+        lo = th1c - FALLBACK_BELOW
+        cuts = [lo, t0, th1c, th10]
+        edges = np.concatenate([np.linspace(a_, b_, max(2, int(n * (b_ - a_) / (th10 - lo))) + 1)[:-1]
+                                for a_, b_ in zip(cuts, cuts[1:])] + [[th10]])
+        mid = 0.5 * (edges[1:] + edges[:-1])
+        hs = np.diff(edges)
+        phi, dphi, ddphi = self.shape_at(mid, A, th10, c)
+        D, C, G, _, _ = leapsim.constraint_terms(self.m, mid, phi, dphi, ddphi)
         # from the top, as far down as the constrained inertia stays regular
         Dr = D[::-1]
         bad = np.nonzero(Dr <= 0.05 * np.abs(Dr[0]))[0]
         m_ = bad[0] if len(bad) else len(Dr)
         if m_ < 2:
             return None
-        ar, fr = (2 * C / D)[::-1][:m_], (-G / D)[::-1][:m_]
-        hstep = th[1] - th[0]
-        # R(th) = int_th^th10 a, I(th) = int_th^th10 f exp(-R): from rest at th the release has z = I
-        R = np.concatenate([[0.0], np.cumsum(0.5 * hstep * (ar[1:] + ar[:-1]))])
-        fe = fr * np.exp(-R)
-        I = np.concatenate([[0.0], np.cumsum(0.5 * hstep * (fe[1:] + fe[:-1]))])
+        ar, fr, hr = (2 * C / D)[::-1][:m_], (-G / D)[::-1][:m_], hs[::-1][:m_]
+        # R(th) = int_th^th10 a, I(th) = int_th^th10 f exp(-R) at the panels' lower edges: from rest at th the
+        # release has z = I
+        R = np.concatenate([[0.0], np.cumsum(hr * ar)])
+        I = np.concatenate([[0.0], np.cumsum(hr * fr * np.exp(-0.5 * (R[1:] + R[:-1])))])
         z_rel = 0.5 * rel.dth1 ** 2
         hit = np.nonzero((I[1:] >= z_rel) & (I[:-1] < z_rel))[0]
         if not len(hit):
             return None
         j = hit[0]
         u = (z_rel - I[j]) / (I[j + 1] - I[j])
-        ths = th10 - hstep * (j + u)
+        ths = th10 - (np.sum(hr[:j]) + hr[j] * u)
         return float(ths), float(self.shape_at(np.array([ths]), A, th10, c)[0][0])
+
+    def fit_transition(self, A, th10, c, rel):
+        """The longest transition (at most TRANSITION) below which the fallback's rest start lies on the pump
+        constraint, REST_CLEAR clear of it: the firmware pumps on that constraint to the rest start's energy and
+        takes off at its back extreme, which is the rest start only there. False if none of at least
+        MIN_TRANSITION does."""
+        self.transition = TRANSITION
+        for _ in range(4):
+            rs = self.rest_start(A, th10, c, rel)
+            if rs is None:
+                return False
+            T = self.grid(th10)[2]
+            room = self.start[0] - rs[0] - REST_CLEAR
+            if T <= room + 1e-12:
+                return True
+            if room < MIN_TRANSITION:
+                return False
+            self.transition = room
+        return False
 
     def e_pump_of(self, A, th10, c, rel):
         rs = self.rest_start(A, th10, c, rel)
@@ -137,20 +182,24 @@ class RicochetProblem(_Problem):
 
     def corrects(self, x, strategy, n_takeoff, n_flight):
         """Caught in the reduced model, with the in-flight correction and the release at the first tick past
-        theta10: from the catch's angle with its rate START_RATE_ERR off either way, and from the fallback's rest
-        start."""
+        theta10: from the catch's angle with its rate START_RATE_ERR off either way, and from the fallback, the
+        pump's back extreme with the pump FALLBACK_PUMP_ERROR off its target either way."""
         A, th10, c, _, _, _ = self.unpack(x)
-        rel = self.release(A, th10, c)
-        rs = self.rest_start(A, th10, c, rel)
-        if rs is None:
+        if not self.fit_transition(A, th10, c, self.release(A, th10, c)):
             return False
         f = takeoff._finish(self, x, strategy, n_takeoff, n_flight).fields()
+        if not math.isfinite(f["e_pump"]):
+            return False
         th1, _, dth1, _ = self.start
         th1 += ON_TABLE
-        for st in ((th1, dth1 * (1 - START_RATE_ERR)), (th1, dth1 * (1 + START_RATE_ERR)), (rs[0], 0.0)):
-            sim = leapsim.simulate(self.robot, f, release="tick", correct=True, start=st)
+        runs = [(f, (th1, dth1 * (1 + sg * START_RATE_ERR))) for sg in (-1, 1)]
+        runs += [(dict(f, e_pump=f["e_pump"] + sg * FALLBACK_PUMP_ERROR), None) for sg in (-1, 1)]
+        for fr, st in runs:
+            sim = leapsim.simulate(self.robot, fr, release="tick", correct=True, start=st)
             if not (sim["caught"] and sim["within_limits"]):
                 return False
+            if st is None and abs(sim["correction"]["dtheta2f"]) > self.mg.corr_theta2f:
+                return False   # near a fold of the catch: a realistic robot's slower release has none
         return True
 
 
@@ -168,6 +217,24 @@ def _seed_from(prob, plan):
     g = (3 * E - W) * s ** 2 + (W - 2 * E) * s ** 3   # g(0) = g'(0) = 0, g(1) = E, dg/ds(1) = W
     c0 = np.linalg.pinv(prob.B) @ g
     return np.concatenate([[A, th10], c0, [f["theta2f"], f["tf"], prob.mg.torque]])
+
+
+def _table_seeds(prob, robot, k, b, degree, n_takeoff, n_flight, n=TABLE_SEEDS):
+    """Seeds from the warm-start table (ricochet.plan.warmstart): the plans of the course from a back extreme whose
+    pump energy is nearest the catch's (pinned_starts), as the fields _seed_from reads; [] without a table."""
+    from ricochet.plan import warmstart
+    table = warmstart.load_for(robot, Margins(), k, b, degree, n_takeoff, n_flight)
+    if not table or not hasattr(table, "pinned_starts"):
+        return []
+    base = _Problem(robot, prob.d, prob.h, k, b, degree, Margins())
+    e_catch = float(base.m.energy(*prob.start))
+    out = []
+    for _, _, _, x in table.pinned_starts(prob.d, prob.h, e_catch, takeoff.START_WEIGHT, base.e_max)[:n]:
+        A, th10, c, th2f, tf, _ = base.unpack(np.asarray(x, float)[:base.nx])
+        rel = base.release(A, th10, c)
+        out.append({"theta10": rel.th1, "theta20": rel.th2, "dtheta10": rel.dth1, "dtheta20": rel.dth2,
+                    "theta2f": float(th2f), "tf": float(tf)})
+    return out
 
 
 def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
@@ -193,8 +260,9 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
     prob.n_table = n_takeoff
     stage2 = dict(rounds=stage2_rounds, backoff=stage2_backoff, n_takeoff=n_takeoff, n_flight=n_flight)
     found = None
-    if seed is not None:
-        x0 = np.clip(_seed_from(prob, seed), *prob.bounds())
+    seeds = [seed] if seed is not None else _table_seeds(prob, robot, k, b, degree, n_takeoff, n_flight)
+    for sd in seeds:
+        x0 = np.clip(_seed_from(prob, sd), *prob.bounds())
         prob.robust = False
         x1 = prob.solve(x0)
         ev, iv = prob.violation(x1)
@@ -202,6 +270,7 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
             xa = takeoff._robust_stage(prob, x1, "ricochet", stage2)
             if xa is not None:
                 found = (prob.objective(xa), "ricochet", xa, True)
+                break
     if found is None and search:
         found = takeoff._full_search(prob, stage2, 3, 1, SEARCH_STARTS, SEARCH_STARTS, SEARCH_STARTS)
         if not found[3]:

@@ -16,6 +16,7 @@ FILES = ("summary.json", "summary.md", "course.png", "states.png", "energy_torqu
 PHASE_COLOURS = {"PUMP": "#fde9c4", "TAKEOFF": "#f9c58d", "FLIGHT": "#c9e4f6", "CATCH": "#9fd0a8", "FAULT": "#f4a3a3"}
 PLANNED_STATE = ("theta10", "theta20", "dtheta10", "dtheta20")
 TAKEOFF_FLIGHT = [sil.PHASES.index("TAKEOFF"), sil.PHASES.index("FLIGHT")]
+PUMP = sil.PHASES.index("PUMP")
 
 
 def read_log(path):
@@ -106,7 +107,7 @@ def leap_rows(course, plans, plan_failure, res, s, log):
             rel = None
             if plan and lp.get("t_release") is not None and all(v is not None for v in lp["release_err"]):
                 rel = [_r(plan[k] + e) for k, e in zip(PLANNED_STATE, lp["release_err"])]
-            e_arm = e_rel = peak_tf = None
+            e_arm = e_rel = peak_tf = on_the_way = None
             if log is not None:
                 e_arm = float(log["energy"][_at(log, lp["t_arm"])])
                 if lp.get("t_release") is not None:
@@ -115,6 +116,11 @@ def leap_rows(course, plans, plan_failure, res, s, log):
                 t1 = lp["t_catch"] if lp.get("t_catch") is not None else (lp.get("t_end") or log["t"][-1])
                 sel = (log["t"] >= lp["t_arm"]) & (log["t"] <= t1) & np.isin(log["phase"], TAKEOFF_FLIGHT)
                 peak_tf = float(np.abs(log["tau"][sel]).max()) if sel.any() else None
+                if plan and plan.get("start") and lp.get("t_release") is not None:
+                    # a plan on the way flown so: no pump between its arm (the catch) and its release (the firmware
+                    # pumps for it from a back extreme when it heads off its release, or was armed too late)
+                    on = (log["t"] >= lp["t_arm"]) & (log["t"] <= lp["t_release"])
+                    on_the_way = not bool(np.any(log["phase"][on] == PUMP))
             row["achieved"] = {"release": rel, "release_err": [_r(v) for v in lp["release_err"]],
                                "pump_time_s": _r(lp["pump_time_s"], 3), "flight_time_s": _r(lp["flight_time_s"]),
                                "miss_mm": _r(lp["miss_mm"], 2), "catch_speed": _r(lp["catch_speed"], 3),
@@ -123,7 +129,7 @@ def leap_rows(course, plans, plan_failure, res, s, log):
                                "peak_torque": _r(lp["peak_torque"], 2), "peak_torque_takeoff_flight": _r(peak_tf, 2),
                                "peak_rate": _r(lp["peak_rate"], 2), "correction": _r(lp["correction"]),
                                "t_arm": lp["t_arm"], "t_release": lp["t_release"], "t_catch": lp["t_catch"],
-                               "stable": lp["stable"], "phase_at_end": lp["phase_at_end"],
+                               "stable": lp["stable"], "phase_at_end": lp["phase_at_end"], "on_the_way": on_the_way,
                                "fault_at_end": lp["fault_at_end"]}
         rows.append(row)
     return rows
