@@ -582,13 +582,13 @@ static bool rico_steer(rc_behaviour_t *b)
     return true;
 }
 
+static void set_start_energy(rc_behaviour_t *b, float e);
+
 /* A take-off on the way that cannot be flown (heading off its release at RICO_END, off its rate at theta10, or
  * stalled): the same plan from a back extreme instead. Its table goes on below the catch angle back to the pump
  * constraint, and its e_pump is the rest start's there (tools/ricochet/plan/ricochet.py, fit_transition): the swing
  * is pumped (or damped) on that constraint to it and takes off at its back extreme, like any plan, to the same
  * release, so the plan after it stands. */
-static void set_start_energy(rc_behaviour_t *b, float e);
-
 static void rico_fall_back(rc_behaviour_t *b)
 {
     b->rico = false;
