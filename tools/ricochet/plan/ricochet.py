@@ -264,7 +264,9 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
     for sd in seeds:
         x0 = np.clip(_seed_from(prob, sd), *prob.bounds())
         prob.robust = False
-        x1 = prob.solve(x0)
+        # stage 1 only meets the catch for stage 2 to start from: stage 2's stopping rule (the tight default took
+        # 12 % more CPU over the chain of 40 leaps for the same 24 plans)
+        x1 = prob.solve(x0, maxeval=200, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL, ctol=takeoff.STAGE2_CTOL)
         ev, iv = prob.violation(x1)
         if ev <= 1e-6 and iv <= 1e-4:
             xa = takeoff._robust_stage(prob, x1, "ricochet", stage2)
