@@ -180,8 +180,10 @@ def test_a_refused_plan_is_made_again_below_the_barrier_and_flown(sil_bin, tmp_p
     belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
     plant = tmp_path / "plant.json"
     plant.write_text(json.dumps(dict(belief, lc1=0.526)))
+    # (--no-ricochet: leap 2's plan on the way pumps to 24.5 J, well below that barrier; the one from a back extreme
+    # to 34.1 J is refused)
     p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, -0.5), (6.5, 0.0)], "--plant", str(plant), "--noise",
-                         "0.002:0.05", "--seed", "2", "--no-animation")
+                         "0.002:0.05", "--seed", "2", "--no-animation", "--no-ricochet")
     assert s["leaps_caught"] >= 1, p.stdout + p.stderr
     ev = [e[1] for e in s["events"]]
     again = [e for e in ev if e.startswith("plan 2 made again for the belief, pump target")]
@@ -204,8 +206,9 @@ def test_a_climb_from_the_swing_that_settles_short_still_takes_off(sil_bin, tmp_
     belief = json.loads((REPO / "firmware" / "config" / "robot.json").read_text())
     plant = tmp_path / "plant.json"
     plant.write_text(json.dumps(perturb.draw("realistic", 34, 7, belief)[0]))
+    # (--no-ricochet: the plan from a back extreme, which this robot refuses; its plan on the way it would fly)
     p, rep, s = traverse(tmp_path, [(0.0, 0.0), (2.5, -0.5), (6.5, 0.0)], "--plant", str(plant), "--seed", "1034",
-                         "--no-animation")
+                         "--no-animation", "--no-ricochet")
     leaps = json.loads((rep / "sil_summary.json").read_text())["leaps"]
     assert len(leaps) == 2, p.stdout + p.stderr
     ev = [e[1] for e in s["events"]]

@@ -103,7 +103,7 @@ def on_the_way(robot, n=N_RANDOM, seed=SEED):
         if cs.energy < ew and cs.dtheta1 >= MIN_START_RATE:
             tried += 1
             try:
-                plan = plan_ricochet(d, h, cs.state(), robot=robot, search=False)
+                plan = plan_ricochet(d, h, cs.state(), robot=robot)
                 rico_s.append(time.perf_counter() - t0)
             except InfeasibleCourse:
                 pass

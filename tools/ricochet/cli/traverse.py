@@ -107,7 +107,7 @@ def _plan_one(job):
     plan = None
     if start is not None:
         try:
-            plan = plan_ricochet(d, h, start, robot=robot, search=False)
+            plan = plan_ricochet(d, h, start, robot=robot)
             plan.e_start = e_start
         except InfeasibleCourse:
             pass   # the take-off from a back extreme: the robot swings a period more on this bar

@@ -279,7 +279,8 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
             raise InfeasibleCourse(f"no take-off on the way keeps the correction margins at d = {d}, h = {h}")
     if found is None:
         raise InfeasibleCourse(f"the seed gives no take-off on the way at d = {d}, h = {h}")
-    objective, strategy, x, robust = found
+    objective, _, x, robust = found
+    strategy = "ricochet"   # (whichever seed family the search's optimum came from: the kind of plan is this)
     plan = takeoff._finish(prob, x, strategy, n_takeoff, n_flight)
     if not math.isfinite(plan.e_pump):
         raise InfeasibleCourse(f"the take-off on the way at d = {d}, h = {h} has no rest start to fall back to")
