@@ -71,16 +71,16 @@ def test_its_fallback_is_the_same_table_from_a_back_extreme_on_the_pump_constrai
 
 
 def test_a_plan_whose_fallback_sits_near_a_fold_of_the_catch_is_refused():
-    # the default course's leap 2 (4 m, +0.5 m) after leap 1's catch: its plan on the way, from a back extreme,
-    # needed an in-flight correction of -0.39 rad with the pump 0.3 J short and had no catch 0.45 J short; under the
-    # realistic profile it missed by 25 mm (docs/control.md). It is not planned on the way: the traverse flies the
-    # take-off planner's plan of that leap
+    # the default course's leap 2 (4 m, +0.5 m) after leap 1's catch: its plan on the way from the table's seed, from
+    # a back extreme, needed an in-flight correction of -0.39 rad with the pump 0.3 J short and had no catch 0.45 J
+    # short; under the realistic profile it missed by 25 mm (docs/control.md). Whatever is planned, from each seed
+    # and with the take-off planner's seeds, keeps its fallback's correction within the margin, or is refused
     from ricochet.plan.ricochet import FALLBACK_PUMP_ERROR
     _, cs = _after(2.5, -0.5)
     seed = plan_takeoff(4.0, 0.5, robot=ROBOT, e_start=catch.pump_start_level(ROBOT, cs))
-    for sd in (None, seed):
+    for sd, search in ((None, False), (seed, False), (None, True)):
         try:
-            p = plan_ricochet(4.0, 0.5, cs.state(), robot=ROBOT, seed=sd, search=False)
+            p = plan_ricochet(4.0, 0.5, cs.state(), robot=ROBOT, seed=sd, search=search)
         except InfeasibleCourse as e:
             assert "no take-off on the way" in str(e)
             continue
