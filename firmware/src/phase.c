@@ -593,7 +593,6 @@ static void rico_fall_back(rc_behaviour_t *b)
 {
     b->rico = false;
     b->rico_open = false;
-    b->rico_fallbacks++;
     start_blend(b, b->k * b->js.th1 + b->b, b->k, BLEND_TB);
     rc_pump_reset(&b->pump, b->energy);
     set_start_energy(b, b->leap.e_pump);

@@ -479,7 +479,6 @@ static void test_a_plan_on_the_way_armed_too_late_is_flown_from_a_back_extreme(v
     assert_true(run_until(&L, RC_PHASE_SWING, 2000));
     assert_int_equal(L.sim.catches, 1);
     assert_true(L.sim.miss_at_close <= 0.02);
-    assert_int_equal(L.beh.rico_fallbacks, 0u);   /* (not one that headed off: it never took off on the way) */
 }
 
 /* The bar is not where the plan says: the catch window passes, missed-catch fault, both grippers closed. */

@@ -79,7 +79,6 @@ typedef struct {
                                * may be tried on it */
     bool rico;                /* this take-off was entered on the way (phase.c, rico_*) */
     bool rico_checked;        /* ... and its error was checked at the end of the steering */
-    unsigned rico_fallbacks;  /* take-offs on the way flown from a back extreme instead, since start (rico_fall_back) */
     float rico_off, rico_doff, rico_ddoff; /* rad, /s, /s^2: the steering offset (second order behind its command) */
     float rico_err;           /* the release's z = theta10'^2 / 2 it heads for, relative to the plan's, less 1 */
     float t;                  /* time of this tick (the port's clock) */

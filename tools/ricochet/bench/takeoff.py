@@ -86,30 +86,24 @@ def timing(robot, courses, plain, es):
 
 
 def on_the_way(robot, n=N_RANDOM, seed=SEED):
-    """A chain of n short leaps (d ~ U[2.5, 4] m, h ~ U[-0.5, 0.5] m), each planned as the traverse does after the
-    one before (cli/traverse.py _plan_one): on the way (ricochet.plan.ricochet, seeded from the warm-start table)
-    when that catch is below e_wrap and moving forwards, else (or when that finds none) from the swing level the
-    catch leaves; wall time per leap, and of the plans on the way alone."""
-    from ricochet.plan.ricochet import MIN_START_RATE, plan_ricochet
+    """A chain of n short leaps (d ~ U[2.5, 4] m, h ~ U[-0.5, 0.5] m), each planned by the traverse's own planning
+    step (cli/traverse.py: _start_after the previous plan's catch, then _plan_one: on the way when that catch is
+    below e_wrap and moving forwards, else or when none is found from the swing level it leaves); wall time per
+    leap, and of the leaps planned on the way."""
+    from ricochet.cli.traverse import _plan_one, _start_after
     rng = np.random.default_rng(seed + 1)
     gaps = [(float(d), float(h)) for d, h in zip(rng.uniform(2.5, 4.0, n), rng.uniform(-0.5, 0.5, n))]
-    ew = catch.wrap_energy(robot)
-    prev = plan_takeoff(*gaps[0], robot=robot, e_start=0.0)
+    prev = plan_takeoff(*gaps[0], robot=robot, e_start=0.0).to_json()
     leap_s, rico_s, tried = [], [], 0
-    for d, h in gaps[1:]:
-        cs = catch.after_plan(robot, prev)
-        t0 = time.perf_counter()
-        plan = None
-        if cs.energy < ew and cs.dtheta1 >= MIN_START_RATE:
-            tried += 1
-            try:
-                plan = plan_ricochet(d, h, cs.state(), robot=robot)
-                rico_s.append(time.perf_counter() - t0)
-            except InfeasibleCourse:
-                pass
+    for i, (d, h) in enumerate(gaps[1:], 1):
+        e_start, start = _start_after(robot, prev)
+        _, plan, _, reason, dt = _plan_one((i, d, h, e_start) + ((start,) if start is not None else ()))
         if plan is None:
-            plan = plan_takeoff(d, h, robot=robot, e_start=catch.pump_start_level(robot, cs))
-        leap_s.append(time.perf_counter() - t0)
+            raise InfeasibleCourse(reason)
+        tried += start is not None
+        leap_s.append(dt)
+        if plan.get("start"):
+            rico_s.append(dt)
         prev = plan
     return {"n": len(gaps) - 1, "tried": tried, "planned": len(rico_s),
             "leap_median_s": statistics.median(leap_s), "leap_max_s": max(leap_s),
@@ -178,11 +172,12 @@ def main(argv=None):
          f" {v['pump_median_J']:.1f} |" for k, v in tm.items()] + [
         "",
         f"Planning a chain of {ow['n'] + 1} short leaps (`numpy.random.default_rng({SEED + 1})`, d ~ U[2.5, 4] m, "
-        "h ~ U[-0.5, 0.5] m) as the traverse does after each catch: on the way (`ricochet.plan.ricochet.plan_ricochet`"
-        ", seeded from the warm-start table; its fallback from a back extreme is on its own table) when the catch is "
-        "below e_wrap and moving forwards, else, or when none is found, from the swing level it leaves (`plan_takeoff`"
-        f"(e_start)): {ow['tried']} of {ow['n']} leaps tried on the way, {ow['planned']} planned so; wall time per "
-        f"leap median {ow['leap_median_s']:.3f} s, max {ow['leap_max_s']:.2f} s; the plans on the way alone median "
+        "h ~ U[-0.5, 0.5] m) by the traverse's own step after each catch (`ricochet.cli.traverse._plan_one`): on the "
+        "way (`ricochet.plan.ricochet.plan_ricochet`, seeded from the warm-start table, then the take-off planner's "
+        "seeds; its fallback from a back extreme is on its own table) when the catch is below e_wrap and moving "
+        "forwards, else, or when none is found, from the swing level it leaves (`plan_takeoff`(e_start)): "
+        f"{ow['tried']} of {ow['n']} leaps tried on the way, {ow['planned']} planned so; wall time per leap median "
+        f"{ow['leap_median_s']:.3f} s, max {ow['leap_max_s']:.2f} s; the leaps planned on the way alone median "
         f"{ow['rico_median_s']:.3f} s, max {ow['rico_max_s']:.2f} s.",
         "",
         "The start weight (`plan_takeoff(start_weight=...)`, default 0.5) over the first 16 of those courses: peak "

@@ -248,7 +248,6 @@ class Follower:
         self.gaps, self.replan = gaps, replan
         self.plans = plans if plans is not None else [None] * len(self.blobs)   # the plans flown (the report's)
         self.t_armed = None          # robot time of the last arm
-        self.fell_back = set()       # leaps whose take-off on the way the firmware flew from a back extreme instead
         self.t_bar = 0.0             # robot time the robot came to its present bar (leaps_done changed)
         self.ids = [PLAN_ID_BASE + i + 1 for i in range(len(blobs))]
         # the robot the firmware identified on bar 0 (TelIdent: A, C, P, Q, while its TelIdentFit says it flies
@@ -321,7 +320,7 @@ class Follower:
                 if self.phase == "TAKEOFF" and ph == "PUMP" and j < len(self.plans) and self.plans[j] \
                         and self.plans[j].get("start"):
                     # phase.c rico_fall_back: heading off its release, pumped for from a back extreme, same plan
-                    self.fell_back.add(j)
+                    # (the report's achieved.on_the_way says the same from the log)
                     self._event(f"plan {j + 1}: its take-off on the way flown from a back extreme instead")
                 if ph == "SWING":
                     self.t_swing = self.t_robot
@@ -520,7 +519,6 @@ def fly(course, blobs, flown_bars, out, args, progress, plans=None):
                     break
             progress.done()
             res.update(events=f.events, failure=f.failure, download_ms=f.download_ms, blobs=f.blobs,
-                       fell_back=sorted(f.fell_back),
                        telemetry={"leaps_done": f.leaps_done, "phase": f.phase, "fault": FAULTS[f.fault]
                                   if 0 <= f.fault < len(FAULTS) else str(f.fault), "armed": f.armed})
     finally:
