@@ -118,3 +118,28 @@ def test_a_plans_catch_from_its_flight_end():
         catch.after_plan(R, dict(p.fields(), tf=float("nan")))
     with pytest.raises(ValueError, match="finite"):
         catch.impact(R, 0.0, 0.0, float("inf"), 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("robot", [R, UNEQUAL], ids=["table1", "unequal"])
+def test_the_planners_vectorised_catch_is_the_impact(robot):
+    # leapsim.catch_arrays is what the planner's catch-band rows evaluate, batched: the same state as catch.impact
+    m = leapsim.Model(robot)
+    S = np.array(STATES)
+    e, w1, w2 = leapsim.catch_arrays(m, *S.T)
+    for j, st in enumerate(STATES):
+        c = catch.impact(robot, *st)
+        assert (e[j], w1[j], w2[j]) == pytest.approx((c.energy, c.dtheta1, c.dtheta2), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("band, why", [((1.0, 2.0), "three numbers"), (("a", 2.0, 1.0), "three numbers"),
+                                       ((0.0, float("nan"), 1.0), "finite"), ((5.0, 4.0, 1.0), "e_lo < e_hi"),
+                                       ((-1.0, 4.0, 1.0), "e_lo < e_hi"), ((0.0, 4.0, 0.0), "w_min")])
+def test_a_bad_catch_band_is_refused_with_its_reason(band, why):
+    with pytest.raises(ValueError, match=why):
+        catch.check_band(band)
+
+
+def test_the_band_before_a_leap_is_below_going_over_the_bar():
+    e_lo, e_hi, w_min = catch.band_before(R)
+    assert e_lo == 0.0 and e_hi == pytest.approx(catch.CATCH_WRAP_FRAC * catch.wrap_energy(R))
+    assert e_hi < catch.wrap_energy(R) and w_min > 1.0

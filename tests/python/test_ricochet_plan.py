@@ -124,6 +124,22 @@ def test_the_course_chain_takes_off_on_the_way_after_catches_below_the_wrap():
     assert all(p.get("start") is None for p in plans2)
 
 
+def test_the_course_chain_with_the_catch_band_leaves_no_landing_before_the_next_leap():
+    # a 5 m leap down 0.5 m from rest, then 3 m: without the band its catch leaves more than e_wrap (landed first,
+    # no take-off on the way); with it the catch keeps the band, and the next leap is planned from its swing
+    course = Course("band", [(0.0, 0.0), (5.0, -0.5), (8.0, -0.5)])
+    free, _, _ = plan_course(course, 1, lambda s: None)
+    plans, blobs, failure = plan_course(course, 1, lambda s: None, catch_band=True)
+    assert failure is None and len(plans) == 2
+    band = catch.band_before(ROBOT)
+    assert catch.after_plan(ROBOT, free[0]).energy > catch.wrap_energy(ROBOT)
+    cs = catch.after_plan(ROBOT, plans[0])
+    assert plans[0]["catch_band"] == pytest.approx(list(band)) and cs.energy <= band[1] + 0.01
+    assert plans[1]["catch_band"] is None   # the last leap has no next to keep anything for
+    assert plans[1]["e_start"] == pytest.approx(cs.energy)
+    assert all(container.decode(b)["plan_id"] for b in blobs)
+
+
 def test_the_takeoff_command_plans_on_the_way_after_a_plan(tmp_path):
     import subprocess
     import sys

@@ -171,3 +171,31 @@ def test_a_plan_without_correction_margins_is_flagged_not_hidden():
     assert p.robust is False
     sim = leapsim.simulate(R, p.fields())
     assert sim["caught"] and sim["within_limits"]
+
+
+def test_a_catch_band_moves_the_catch_below_going_over_the_bar():
+    # d = 5, h = -0.5 from 20.6 J: the least-torque plan's catch leaves 49.6 J, above e_wrap (a landing first);
+    # asked for the band, the plan's catch keeps it, swinging forwards with the arm nearly still, and still flies
+    from ricochet.plan import catch
+    r = load()
+    band = catch.band_before(r)
+    free = plan_takeoff(5.0, -0.5, robot=r, e_start=20.6)
+    assert catch.after_plan(r, free.to_json()).energy > band[1] + 5.0 and free.catch_band is None
+    p = plan_takeoff(5.0, -0.5, robot=r, e_start=20.6, catch_band=band)
+    cs = catch.after_plan(r, p.to_json())
+    assert p.catch_band == pytest.approx(list(band))
+    assert cs.energy <= band[1] + 0.01 and cs.dtheta1 >= band[2] - 0.01
+    assert abs(cs.dtheta2) <= catch.CATCH_ARM_RATE + 0.01
+    assert p.verify["caught"] and p.verify["within_limits"] and p.robust
+    assert p.catch_energy == pytest.approx(cs.energy, abs=1e-6)
+
+
+def test_a_band_no_plan_can_keep_leaves_the_plan_as_found():
+    from ricochet.plan import catch
+    r = load()
+    free = plan_takeoff(2.5, 0.0, robot=r, e_start=15.0)
+    p = plan_takeoff(2.5, 0.0, robot=r, e_start=15.0, catch_band=(0.0, 5.0, 1.5))   # 5 J: below the bar's level
+    assert p.catch_band is None
+    assert (p.theta10, p.theta2f, p.tf, p.e_pump) == pytest.approx((free.theta10, free.theta2f, free.tf, free.e_pump))
+    with pytest.raises(ValueError, match="e_lo < e_hi"):
+        plan_takeoff(2.5, 0.0, robot=r, catch_band=(6.0, 5.0, 1.5))

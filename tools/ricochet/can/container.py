@@ -39,6 +39,11 @@ def _f32(x):
     return float(np.float32(x))
 
 
+def field_range(robot, name):
+    """The documented [lo, hi] of header float `name` (docs/plan-container.md), as float32."""
+    return _ranges(robot)[name]
+
+
 def _ranges(robot):
     """Documented [lo, hi] of each header float (inclusive), as float32; the joint limits from the robot file."""
     pi, t2, rm = math.pi, robot.theta2_max, robot.rate_max

@@ -82,6 +82,10 @@ def add_arguments(p):
                    help="plan each leap alone, not from the swing the previous catch leaves")
     p.add_argument("--no-ricochet", action="store_true",
                    help="take every leap off from a back extreme, none on the way from the swing a catch leaves")
+    p.add_argument("--catch-band", action="store_true",
+                   help="ask each catch but the last to leave the swing the next leap takes off on (below e_wrap, "
+                        "swinging forwards, the arm nearly still: ricochet.plan.catch.band_before); off by default: "
+                        "docs/control.md, 'The catch band'")
     p.add_argument("--replan", action="store_true",
                    help="once the firmware flies its identified robot, plan each later leap again for it before "
                         "arming it (a plan it refuses for that robot is planned again either way)")
@@ -91,33 +95,43 @@ def add_arguments(p):
 
 # ---------------------------------------------------------------------------------------------------- planning
 def _plan_one(job):
-    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds). job = (index, d, h)
-    or (index, d, h, e_start): the swing level the leap's pump starts from; or (index, d, h, e_start, start): the
-    state the previous catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; seeded from
-    the warm-start table; its fallback, from a back extreme on the same table, is the firmware's own); the plan from
-    e_start when there is none."""
+    """Runs in a planner process: (index, plan or None, container bytes or None, reason, seconds). job = (index, d,
+    h[, e_start[, start[, band]]]): e_start the swing level the leap's pump starts from; start the state the previous
+    catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; seeded from the warm-start
+    table; its fallback, from a back extreme on the same table, is the firmware's own), or None; band the catch
+    band for the leap after it (ricochet.plan.catch.band_before), or None: kept where the plan can keep it
+    (takeoff.keep_band). On the way first, from e_start when there is none."""
     i, d, h = job[:3]
-    e_start = job[3] if len(job) > 3 else None
-    start = job[4] if len(job) > 4 else None
+    e_start, start, band = (tuple(job[3:]) + (None, None, None))[:3]
     from ricochet.params import load
     from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
     from ricochet.plan.ricochet import plan_ricochet
     t0 = time.perf_counter()
     robot = load()
-    plan = None
-    if start is not None:
-        try:
-            plan = plan_ricochet(d, h, start, robot=robot)
-            plan.e_start = e_start
-        except InfeasibleCourse:
-            pass   # the take-off from a back extreme: the robot swings a period more on this bar
+    from ricochet.can.container import ContainerError
+    plan, blob, reason = None, None, None
+    for on_the_way in ((True, False) if start is not None else (False,)):
+        # a plan outside the container's ranges (e.g. one more somersault than theta1f may hold) is none: with
+        # the band, the same kind without it
+        for bd in ((band, None) if band is not None else (None,)):
+            try:
+                if on_the_way:
+                    plan = plan_ricochet(d, h, start, robot=robot, catch_band=bd)
+                    plan.e_start = e_start
+                else:
+                    plan = plan_takeoff(d, h, robot=robot, e_start=e_start, catch_band=bd)
+                blob = encode_container(plan.fields(), plan_id=PLAN_ID_BASE + i + 1)
+                break
+            except ContainerError as e:
+                plan, reason = None, f"the plan does not fit the plan container: {e}"
+            except (InfeasibleCourse, ValueError) as e:
+                plan, reason = None, str(e)   # on the way: from a back extreme, a period more on this bar
+                break
+        if plan is not None:
+            break
     if plan is None:
-        try:
-            plan = plan_takeoff(d, h, robot=robot, e_start=e_start)
-        except (InfeasibleCourse, ValueError) as e:
-            return i, None, None, str(e), time.perf_counter() - t0
-    return i, plan.to_json(), encode_container(plan.fields(), plan_id=PLAN_ID_BASE + i + 1), None, \
-        time.perf_counter() - t0
+        return i, None, None, reason, time.perf_counter() - t0
+    return i, plan.to_json(), blob, None, time.perf_counter() - t0
 
 
 def _results(gaps, jobs):
@@ -142,19 +156,22 @@ def _results(gaps, jobs):
         yield _plan_one(j)
 
 
-def _chained(gaps, ricochet=True, first=0, prev=None):
+def _chained(gaps, ricochet=True, first=0, prev=None, catch_band=False):
     """The leaps planned one after the other, each from the swing the previous catch leaves (the landing swing is
     the next take-off): leap 1 from rest, leap i + 1 from ricochet.plan.catch's prediction of leap i's impact; with
     ricochet, a take-off on the way from that state when the catch leaves no landing to do (below e_wrap) and a
-    swing forwards to take off on (flown from a back extreme instead, it releases the same, so the chain stands).
+    swing forwards to take off on (flown from a back extreme instead, it releases the same, so the chain stands);
+    with catch_band, every leap but the last asked to leave its catch in the band of the leap after it.
     first, prev: from leap `first` on, after the plan `prev` of the leap before it."""
     from ricochet.params import load
+    from ricochet.plan import catch
     robot, e_start, start = load(), 0.0, None
     if prev is not None:
         e_start, start = _start_after(robot, prev, ricochet)
     for i in range(first, len(gaps)):
         d, h = gaps[i]
-        res = _plan_one((i, d, h, e_start) + ((start,) if start is not None else ()))
+        band = catch.band_before(robot) if catch_band and i + 1 < len(gaps) else None
+        res = _plan_one((i, d, h, e_start, start, band))
         yield res
         if res[1] is None:
             return
@@ -172,14 +189,15 @@ def _start_after(robot, plan, ricochet=True):
     return catch.pump_start_level(robot, cs), cs.state() if go else None
 
 
-def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None):
+def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None, catch_band=False):
     """Plans the leaps in order of need; returns (plans, blobs, failure): the plans of the leaps before the first
     that cannot be planned, and failure = (index, reason) for that one (None when all were planned). chain: each
     leap planned for the swing level the previous one leaves (plan_takeoff's e_start), in order; else each alone
-    (in parallel over `jobs` processes). first, prev: plan from leap `first` on, after plan `prev`."""
+    (in parallel over `jobs` processes). first, prev: plan from leap `first` on, after plan `prev`. catch_band:
+    each chained leap's catch asked to keep what the next needs (_chained)."""
     gaps = course.gaps()
     plans, blobs, failure = [], [], None
-    results = _chained(gaps, ricochet, first, prev) if chain else _results(gaps, jobs)
+    results = _chained(gaps, ricochet, first, prev, catch_band) if chain else _results(gaps, jobs)
     for i, plan, blob, reason, dt in results:
         d, h = gaps[i]
         if plan is None:
@@ -191,8 +209,9 @@ def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None
         how = (f"take-off on the way from the catch (theta1 {plan['start'][0]:+.2f} rad, {plan['start'][2]:.2f} "
                f"rad/s; fallback pump to {plan['e_pump']:.1f} J)" if plan.get("start")
                else f"{plan['strategy']} take-off, pump{start} to {plan['e_pump']:.1f} J")
+        kept = " (as the next leap asks)" if plan.get("catch_band") else ""
         say(f"  leap {i + 1}/{len(gaps)} (d {d:g} m, h {h:+g} m): {how}, flight {plan['tf']:.3f} s, peak "
-            f"{plan['peak_torque']:.1f} N m ({dt:.1f} s)")
+            f"{plan['peak_torque']:.1f} N m, catch leaves {plan['catch_energy']:.1f} J{kept} ({dt:.1f} s)")
         plans.append(plan)
         blobs.append(blob)
     return plans, blobs, failure
@@ -243,9 +262,9 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None):
+    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, catch_band=False):
         self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
-        self.gaps, self.replan = gaps, replan
+        self.gaps, self.replan, self.catch_band = gaps, replan, catch_band
         self.plans = plans if plans is not None else [None] * len(self.blobs)   # the plans flown (the report's)
         self.t_armed = None          # robot time of the last arm
         self.t_bar = 0.0             # robot time the robot came to its present bar (leaps_done changed)
@@ -291,6 +310,7 @@ class Follower:
                 or (refused and i in self.refused):
             return False
         from ricochet.params import from_identified, load, swapped
+        from ricochet.plan import catch
         from ricochet.plan.takeoff import InfeasibleCourse, Margins, encode_container, plan_takeoff
         t0 = time.perf_counter()
         whom = "the identified robot" if have_ident else "the belief"
@@ -299,7 +319,14 @@ class Follower:
             r = from_identified(load(), *self.ident) if have_ident else load()
             r = swapped(r) if i % 2 else r
             d, h = self.gaps[i]
-            plan = plan_takeoff(d, h, robot=r, margins=margins, e_start=self.energy if i > 0 else None)
+            band = catch.band_before(r) if self.catch_band and i + 1 < len(self.gaps) else None
+            try:
+                plan = plan_takeoff(d, h, robot=r, margins=margins, e_start=self.energy if i > 0 else None,
+                                    catch_band=band)
+            except InfeasibleCourse:
+                if band is None:
+                    raise
+                plan = plan_takeoff(d, h, robot=r, margins=margins, e_start=self.energy if i > 0 else None)
         except (InfeasibleCourse, ValueError) as e:
             self._event(f"plan {i + 1}: no plan for {whom} ({e})")
             return False
@@ -496,7 +523,8 @@ def fly(course, blobs, flown_bars, out, args, progress, plans=None):
     try:
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
-            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans)
+            f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans,
+                         catch_band=getattr(args, "catch_band", False))
             last_frame = time.monotonic()
             while proc.poll() is None:
                 got = False
@@ -566,7 +594,8 @@ def run(args):
     say("planning:")
     t0 = time.monotonic()
     plans, blobs, plan_failure = plan_course(course, args.jobs, say, chain=not args.no_chain,
-                                                         ricochet=not args.no_ricochet)
+                                                         ricochet=not args.no_ricochet,
+                                                         catch_band=args.catch_band)
     plan_s = time.monotonic() - t0
     n_fly = len(blobs)
     # the containers as sent, to replay the run offline: ricochet-sil --course DIR/course.json --plan DIR/plans/...

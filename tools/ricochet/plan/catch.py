@@ -148,3 +148,33 @@ def pump_start_level(robot, state):
     over to the swing once it is below that; it may overshoot lower, so this is the most the next pump keeps)."""
     ew = wrap_energy(robot)
     return state.energy if state.energy <= ew else LAND_OUT_FRAC * ew
+
+
+# The catch a leap with another after it is planned to leave on bar B (ricochet.plan.takeoff's catch band): below
+# e_wrap, so the swing after it is the next take-off's and there is no landing to do (a catch above it is landed first: 1.4-1.7 s of landing law, then a
+# period on the bar), with room for a robot that is not the model; swinging forwards, so a take-off on the way has
+# a swing to start on; and with the arm's rate within a ratio of the link's, the posture line it starts on.
+CATCH_WRAP_FRAC = 0.92    # e_hi = this of e_wrap (27.0 J for TABLE I: 2.4 J below going over the bar)
+CATCH_MIN_RATE = 1.5      # rad/s forwards just after the catch (the take-off on the way needs 1.0)
+CATCH_ARM_RATE = 3.0      # |theta2'| <= this just after the catch, rad/s
+def check_band(band):
+    """A catch band (e_lo, e_hi, w_min) as three floats; ValueError with the reason when it is not one."""
+    try:
+        e_lo, e_hi, w_min = (float(v) for v in band)
+    except (TypeError, ValueError):
+        raise ValueError(f"catch band {band!r} is not three numbers (e_lo J, e_hi J, w_min rad/s)") from None
+    if not all(math.isfinite(v) for v in (e_lo, e_hi, w_min)):
+        raise ValueError(f"catch band {band!r} is not finite")
+    if not 0.0 <= e_lo < e_hi:
+        raise ValueError(f"catch band {band!r}: needs 0 <= e_lo < e_hi")
+    if not w_min > 0.0:
+        raise ValueError(f"catch band {band!r}: w_min must be > 0 rad/s (a swing forwards)")
+    return e_lo, e_hi, w_min
+
+
+def band_before(robot):
+    """The catch band of a leap with another after it: (0, e_hi, w_min), e_hi = CATCH_WRAP_FRAC e_wrap. No floor:
+    one at the next leap's least pump energy (24.1 J before the default course's leap 3) moved leap 1's catch from
+    24.0 to 24.8 J, and leap 2's take-off on the way from it was then not found (a take-off on the way, or a short
+    pump, makes up what the catch did not keep)."""
+    return 0.0, CATCH_WRAP_FRAC * wrap_energy(robot), CATCH_MIN_RATE

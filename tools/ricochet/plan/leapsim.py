@@ -539,8 +539,9 @@ def catch_impact(m, th1, th2, dth1, dth2, vcx, vcy):
     return float(ke + pe), float(np.hypot(*g2))
 
 
-def catch_energy_arrays(m, th1, th2, dth1, dth2, vcx, vcy):
-    """Vectorised energy on bar B just after the catch (the same plastic impact as catch_impact)."""
+def catch_arrays(m, th1, th2, dth1, dth2, vcx, vcy):
+    """Vectorised catch (the same plastic impact as catch_impact), in bar B's frame just after it
+    (ricochet.plan.catch): (energy on bar B, J; theta1' and theta2', rad/s)."""
     r = m.robot
     th1, th2, dth1, dth2, vcx, vcy = np.broadcast_arrays(*(np.asarray(v, float) for v in
                                                           (th1, th2, dth1, dth2, vcx, vcy)))
@@ -565,4 +566,4 @@ def catch_energy_arrays(m, th1, th2, dth1, dth2, vcx, vcy):
     yc2 = (r.l2 - r.lc2) * np.cos(a)
     yc1 = r.l2 * np.cos(a) + (r.l1 - r.lc1) * np.cos(th1)
     pe = r.g * (r.m2 * yc2 + r.m1 * yc1) + r.g * (r.m2 * (r.l2 - r.lc2) + r.m1 * (r.l2 + r.l1 - r.lc1))
-    return ke + pe
+    return ke + pe, qp[..., 2], qp[..., 3] - qp[..., 2]

@@ -19,11 +19,12 @@ import time
 
 import numpy as np
 
-from ricochet.plan import leapsim, takeoff
+from ricochet.plan import catch, leapsim, takeoff
 from ricochet.plan.takeoff import InfeasibleCourse, Margins, _Problem
 from ricochet.params import load
 
 MIN_START_RATE = 1.0     # rad/s: a catch slower than this forwards leaves no swing to take off on
+MAX_RATE_RATIO = 3.0     # |theta2'/theta1'| of the catch at most: the line through it must be a take-off line
 ENTER_AFTER = 0.15       # rad: the firmware enters some way past the catch (the plan's check and its pass take
 #                          about 60 ms); the release is at least RICO_ENTER_BEFORE (0.6 rad) beyond that
 MIN_SPAN = 0.75          # rad: so the release is at least this far past the catch angle
@@ -238,12 +239,13 @@ def _table_seeds(prob, robot, k, b, degree, n_takeoff, n_flight, n=TABLE_SEEDS):
 
 
 def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
-                  seed=None, search=True, stage2_rounds=4, stage2_backoff=0.02, verify=True):
+                  seed=None, search=True, stage2_rounds=4, stage2_backoff=0.02, verify=True, catch_band=None):
     """Plan leap (d, h) to start from start = (theta1, theta2, theta1', theta2') on the bar, the state a catch
     leaves (ricochet.plan.catch.CatchState.state(), bar B's frame) moving forwards: a TakeoffPlan whose take-off
     table begins at start's theta1, or InfeasibleCourse. seed: the plan of the same gap from a back extreme
     (plan_takeoff), the first start tried; search: then the take-off planner's seeds if that gives none.
-    (k, b) stay the plan's pump constraint (the fallback's)."""
+    (k, b) stay the plan's pump constraint (the fallback's). catch_band: what its own catch must leave on the next
+    bar (ricochet.plan.catch.band_before), as plan_takeoff's."""
     t_start = time.perf_counter()
     robot = robot or load()
     margins = margins or RICOCHET_MARGINS
@@ -253,11 +255,13 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
     if not vals[2] >= MIN_START_RATE:
         raise InfeasibleCourse(f"the catch leaves theta1' = {vals[2]:.2f} rad/s: a take-off on the way needs at "
                                f"least {MIN_START_RATE} rad/s forwards")
-    if abs(vals[3] / vals[2]) > 3.0:
+    if abs(vals[3] / vals[2]) > MAX_RATE_RATIO:
         raise InfeasibleCourse(f"the catch leaves the arm at {vals[3]:.2f} rad/s against theta1' = {vals[2]:.2f}: "
-                               f"no take-off line through it (|theta2'/theta1'| > 3)")
+                               f"no take-off line through it (|theta2'/theta1'| > {MAX_RATE_RATIO:g})")
     prob = RicochetProblem(robot, d, h, k, b, degree, margins, vals)
     prob.n_table = n_takeoff
+    if catch_band is not None:
+        catch.check_band(catch_band)
     stage2 = dict(rounds=stage2_rounds, backoff=stage2_backoff, n_takeoff=n_takeoff, n_flight=n_flight)
     found = None
     seeds = [seed] if seed is not None else _table_seeds(prob, robot, k, b, degree, n_takeoff, n_flight)
@@ -279,6 +283,9 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
             raise InfeasibleCourse(f"no take-off on the way keeps the correction margins at d = {d}, h = {h}")
     if found is None:
         raise InfeasibleCourse(f"the seed gives no take-off on the way at d = {d}, h = {h}")
+    if catch_band is not None:
+        found = takeoff.keep_band(prob, found, catch_band, stage2, lambda: takeoff._full_search(
+            prob, stage2, 3, 1, SEARCH_STARTS, SEARCH_STARTS, SEARCH_STARTS))
     objective, _, x, robust = found
     strategy = "ricochet"   # (whichever seed family the search's optimum came from: the kind of plan is this)
     plan = takeoff._finish(prob, x, strategy, n_takeoff, n_flight)
@@ -286,6 +293,7 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
         raise InfeasibleCourse(f"the take-off on the way at d = {d}, h = {h} has no rest start to fall back to")
     plan.robust, plan.objective, plan.search = robust, float(objective), "ricochet"
     plan.start = [float(v) for v in vals]
+    plan.catch_band = None if prob.catch_band is None else list(prob.catch_band)
     plan.plan_time_s = time.perf_counter() - t_start
     if verify:
         sim = leapsim.simulate(robot, plan.fields(), dt=1e-3, release="exact", start=(vals[0] + ON_TABLE, vals[2]))

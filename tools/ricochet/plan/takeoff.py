@@ -111,6 +111,7 @@ class TakeoffPlan:
     search: str = "full"     # "table": stage 2 from the warm-start table; "full": the multi-start search;
     #                          "ricochet": a take-off on the way (ricochet.plan.ricochet)
     start: list = None       # the moving state on the bar the take-off starts from (a take-off on the way)
+    catch_band: list = None  # (e_lo, e_hi, w_min) its catch was asked to keep for the next leap (catch.band_before)
 
     def fields(self):
         """The plan container's fields (docs/plan-container.md)."""
@@ -191,6 +192,7 @@ class _Problem:
         # still passes, and a 1e-9 m change of the course (or another CPU's last bit) cannot flip it
         self.backoff = 0.0
         self.ntau = 2 * (len(self.ic) + n_flight_check + 1)
+        self.catch_band = None   # (e_lo, e_hi, w_min): set_catch_band
 
     # -- the shape and its take-off swing --
     def shape(self, A, th10, c, fine=False):
@@ -261,7 +263,7 @@ class _Problem:
         w, ddth1, tau, D = leapsim.takeoff_exact(self.m, th, phi, dphi, ddphi, self.w0)
         v = np.sqrt(np.maximum(2 * w, 0.0))
         r1, r2, r3, r4 = th[:, -1], phi[:, -1], v[:, -1], dphi[:, -1] * v[:, -1]
-        rx, ry, _, _ = leapsim.flight_end_arrays(self.m, r1, r2, r3, r4, self.d, self.h, th2f, tf)
+        rx, ry, th1f, H = leapsim.flight_end_arrays(self.m, r1, r2, r3, r4, self.d, self.h, th2f, tf)
         corr = (self.correction_size(r1, r2, r3, r4, th2f, tf, ddth1[:, -1], dphi, ddphi) if self.robust
                 else np.zeros((len(r1), 0)))
         f2, fr, ftau = leapsim.flight_profile_stats(self.m, Release(r1, r2, r3, r4), th2f, tf, self.nfc)
@@ -277,7 +279,7 @@ class _Problem:
             (vm2 - 2 * w[:, self.iprog]) / vm2,
             (0.3 - D[:, i]) / 0.3,
             corr - 1.0,
-        ], axis=1)
+        ] + ([self.catch_rows(r1, r2, r3, r4, th1f, H, th2f, tf)] if self.catch_band else []), axis=1)
         ineq[:, self.ntau:] += self.backoff
         if self.ns:   # the start level's epigraph, +-gap <= s (not backed off: like z's rows, it only measures)
             gap = self.start_gap(A[:, 0])
@@ -290,6 +292,34 @@ class _Problem:
             ineq[bad] = np.where(np.isfinite(ineq[bad]), ineq[bad], 1e3)
             eq[bad] = np.where(np.isfinite(eq[bad]), eq[bad], 1e3)
         return eq, ineq
+
+    def catch_state(self, r1, r2, r3, r4, th1f, H, th2f, tf):
+        """The catch's energy on bar B and its (theta1', theta2') in bar B's frame, from release states and flight
+        ends (the flight profile ends with theta2' = 0)."""
+        m = self.m
+        w12 = r3 + r4
+        vx = (m.P * np.cos(r1) * r3 + m.Q * np.cos(r1 + r2) * w12) / m.M
+        vy = (m.P * np.sin(r1) * r3 + m.Q * np.sin(r1 + r2) * w12) / m.M - m.g * tf
+        dth1f = m.flight_rates(H, th2f, 0.0, 0.0)[0]
+        return leapsim.catch_arrays(m, th1f, th2f, dth1f, np.zeros_like(dth1f), vx, vy)
+
+    def set_catch_band(self, band):
+        """Ask the catch to leave band = (e_lo, e_hi, w_min) on bar B: an energy between e_lo and e_hi J, swinging
+        forwards at w_min rad/s or more, the arm moving at most catch.CATCH_RATE_RATIO times that (the posture
+        line a take-off on the way starts on: ricochet.plan.ricochet)."""
+        self.catch_band = catch.check_band(band)
+
+    def catch_rows(self, r1, r2, r3, r4, th1f, H, th2f, tf):
+        """The band's rows (<= 0 inside), scaled to O(1)."""
+        e_lo, e_hi, w_min = self.catch_band
+        e, w1, w2 = self.catch_state(r1, r2, r3, r4, th1f, H, th2f, tf)
+        q = catch.CATCH_ARM_RATE
+        # and theta1f within the plan container's range: a catch that sheds energy turns the body further (the
+        # first banded plan of d = 5, h = -0.5 ended at 12.577 rad, past 4 pi)
+        from ricochet.can import container
+        lo, hi = container.field_range(self.robot, "theta1f")
+        return np.stack([(e - e_hi) / self.e_top, (e_lo - e) / self.e_top, (w_min - w1) / w_min,
+                         (w2 - q) / q, (-w2 - q) / q, (th1f - hi) / math.pi, (lo - th1f) / math.pi], axis=1)
 
     def correction_size(self, r1, r2, r3, r4, th2f, tf, th1dd, dphi, ddphi):
         """How far the in-flight correction must move (theta2f, tf) for the release errors the firmware will
@@ -572,7 +602,7 @@ def _score(prob, x):
 def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
                  n_starts=3, n_solutions=1, max_starts=10, enough_starts=4, give_up_starts=10, stage2_rounds=4,
                  stage2_backoff=0.02, verify=True, e_start=None, start_weight=START_WEIGHT, table=None,
-                 fallback=True, e_pump=None):
+                 fallback=True, e_pump=None, catch_band=None):
     """Plan one leap from bar A to bar B = (d, h): returns a TakeoffPlan or raises InfeasibleCourse.
 
     e_start: the swing energy (J above hanging at rest) the robot has when this leap's pump starts, e.g. the
@@ -614,6 +644,8 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
     prob = _Problem(robot, d, h, k, b, degree, margins)
     if e_start is not None:
         prob.set_start(e_start, start_weight)
+    if catch_band is not None:
+        catch.check_band(catch_band)
     if e_pump is not None:
         a_rest = prob.m.pump_range(k, b)[0]
         lo_e = float(prob.m.potential(-max(a_rest, prob.A_min), b - k * max(a_rest, prob.A_min)))
@@ -638,9 +670,13 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
             raise InfeasibleCourse(f"no start of the table gives a robust plan at d = {d}, h = {h}")
         found, search = _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts,
                                      give_up_starts), "full"
+    if catch_band is not None:
+        found = keep_band(prob, found, catch_band, stage2, lambda: _full_search(
+            prob, stage2, n_starts, n_solutions, max_starts, enough_starts, give_up_starts))
     objective, strategy, x, robust = found
     plan = _finish(prob, x, strategy, n_takeoff, n_flight)
     plan.robust, plan.objective, plan.e_start, plan.search = robust, float(objective), e_start, search
+    plan.catch_band = None if prob.catch_band is None else list(prob.catch_band)
     plan.plan_time_s = time.perf_counter() - t_start
     if verify:
         sim = leapsim.simulate(robot, plan.fields(), dt=1e-3, release="exact")
@@ -651,6 +687,35 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
                                    f"{sim.get('reason') or 'outside the limits'}")
     plan.plan_time_s = time.perf_counter() - t_start
     return plan
+
+
+def keep_band(prob, found, band, stage2, search=None):
+    """The plan found, moved so that its catch keeps band (catch.band_before: what the next leap asks of it) where
+    it can be: as it is when its catch is in the band already, else stage 1 and stage 2 from it with the band's
+    rows (a few SLSQP runs), else search() with them (the multi-start search: 0.2-6 s a leap). Returns found's
+    shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period more on
+    the next bar, or a landing)."""
+    objective, strategy, x, robust = found
+    prob.set_catch_band(band)
+    if robust and max(prob.violation(x)) <= 1e-4:
+        return found
+    if robust:
+        prob.robust = False
+        x1 = prob.solve(x, maxeval=200, ftol=STAGE2_FTOL, xtol=STAGE2_FTOL, ctol=STAGE2_CTOL)
+        ev, iv = prob.violation(x1)
+        if ev <= 1e-6 and iv <= 1e-4:
+            xa = _robust_stage(prob, x1, strategy, stage2)
+            if xa is not None:
+                return prob.objective(xa), strategy, xa, True
+        if search:
+            try:
+                got = search()
+            except InfeasibleCourse:
+                got = None
+            if got is not None and got[3]:
+                return got
+    prob.catch_band = None
+    return found
 
 
 def _robust_stage(prob, x1, name, stage2):
