@@ -125,9 +125,9 @@ def test_the_course_chain_takes_off_on_the_way_after_catches_below_the_wrap():
 
 
 def test_the_course_chain_with_the_catch_band_leaves_no_landing_before_the_next_leap():
-    # a 5 m leap down 0.5 m from rest, then 3 m: without the band its catch leaves more than e_wrap (landed first,
-    # no take-off on the way); with it the catch keeps the band, and the next leap is planned from its swing
-    course = Course("band", [(0.0, 0.0), (5.0, -0.5), (8.0, -0.5)])
+    # a 5 m leap from rest, then 3 m: without the band its catch leaves more than e_wrap (landed first, no take-off
+    # on the way); with it the catch keeps the band, and the next leap is planned from its swing
+    course = Course("band", [(0.0, 0.0), (5.0, 0.0), (8.0, 0.0)])
     free, _, _ = plan_course(course, 1, lambda s: None)
     plans, blobs, failure = plan_course(course, 1, lambda s: None, catch_band=True)
     assert failure is None and len(plans) == 2

@@ -174,18 +174,18 @@ def test_a_plan_without_correction_margins_is_flagged_not_hidden():
 
 
 def test_a_catch_band_moves_the_catch_below_going_over_the_bar():
-    # d = 5, h = -0.5 from 20.6 J: the least-torque plan's catch leaves 49.6 J, above e_wrap (a landing first);
+    # d = 4.86, h = 0.08 from 26 J: the least-torque plan's catch leaves 48.6 J, above e_wrap (a landing first);
     # asked for the band, the plan's catch keeps it, swinging forwards with the arm nearly still, and still flies
     from ricochet.plan import catch
     r = load()
     band = catch.band_before(r)
-    free = plan_takeoff(5.0, -0.5, robot=r, e_start=20.6)
+    free = plan_takeoff(4.86, 0.08, robot=r, e_start=26.0)
     assert catch.after_plan(r, free.to_json()).energy > band[1] + 5.0 and free.catch_band is None
-    p = plan_takeoff(5.0, -0.5, robot=r, e_start=20.6, catch_band=band)
+    p = plan_takeoff(4.86, 0.08, robot=r, e_start=26.0, catch_band=band)
     cs = catch.after_plan(r, p.to_json())
     assert p.catch_band == pytest.approx(list(band))
     assert cs.energy <= band[1] + 0.01 and cs.dtheta1 >= band[2] - 0.01
-    assert abs(cs.dtheta2) <= catch.CATCH_ARM_RATE + 0.01
+    assert abs(cs.dtheta2) <= catch.CATCH_ARM_RATE + 0.01 and abs(cs.theta2) <= catch.CATCH_ARM_ANGLE + 0.01
     assert p.verify["caught"] and p.verify["within_limits"] and p.robust
     assert p.catch_energy == pytest.approx(cs.energy, abs=1e-6)
 

@@ -156,7 +156,11 @@ def pump_start_level(robot, state):
 # a swing to start on; and with the arm's rate within a ratio of the link's, the posture line it starts on.
 CATCH_WRAP_FRAC = 0.92    # e_hi = this of e_wrap (27.0 J for TABLE I: 2.4 J below going over the bar)
 CATCH_MIN_RATE = 1.5      # rad/s forwards just after the catch (the take-off on the way needs 1.0)
-CATCH_ARM_RATE = 3.0      # |theta2'| <= this just after the catch, rad/s
+CATCH_ARM_RATE = 3.0      # |theta2'| <= this just after the catch, rad/s (with a ratio row, 2.5 theta1', the SIL's arm
+#                           turned at 9-14 rad/s after the default course's leap 4 and the shoulder sat at 40 N m)
+CATCH_ARM_ANGLE = 2.0     # |theta2| <= this at the catch, rad (long.json's leap 1 caught at 2.62 rad, 0.08 from the
+#                           plan's angle limit, moving towards it: the shoulder sat at 40 N m and the swing fell from
+#                           26.3 J to 5.7 J in 0.3 s)
 def check_band(band):
     """A catch band (e_lo, e_hi, w_min) as three floats; ValueError with the reason when it is not one."""
     try:

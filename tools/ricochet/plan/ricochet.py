@@ -239,7 +239,8 @@ def _table_seeds(prob, robot, k, b, degree, n_takeoff, n_flight, n=TABLE_SEEDS):
 
 
 def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
-                  seed=None, search=True, stage2_rounds=4, stage2_backoff=0.02, verify=True, catch_band=None):
+                  seed=None, search=True, stage2_rounds=4, stage2_backoff=0.02, verify=True, catch_band=None,
+                  band_search=True):
     """Plan leap (d, h) to start from start = (theta1, theta2, theta1', theta2') on the bar, the state a catch
     leaves (ricochet.plan.catch.CatchState.state(), bar B's frame) moving forwards: a TakeoffPlan whose take-off
     table begins at start's theta1, or InfeasibleCourse. seed: the plan of the same gap from a back extreme
@@ -284,8 +285,8 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
     if found is None:
         raise InfeasibleCourse(f"the seed gives no take-off on the way at d = {d}, h = {h}")
     if catch_band is not None:
-        found = takeoff.keep_band(prob, found, catch_band, stage2, lambda: takeoff._full_search(
-            prob, stage2, 3, 1, SEARCH_STARTS, SEARCH_STARTS, SEARCH_STARTS))
+        found = takeoff.keep_band(prob, found, catch_band, stage2, search=(lambda: takeoff._full_search(
+            prob, stage2, 3, 1, SEARCH_STARTS, SEARCH_STARTS, SEARCH_STARTS)) if band_search else None)
     objective, _, x, robust = found
     strategy = "ricochet"   # (whichever seed family the search's optimum came from: the kind of plan is this)
     plan = takeoff._finish(prob, x, strategy, n_takeoff, n_flight)

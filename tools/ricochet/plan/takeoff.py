@@ -45,6 +45,8 @@ START_WEIGHT = 0.5
 # 0.05 N m of peak torque
 STAGE2_CTOL = (1e-6, 1e-4)
 STAGE2_FTOL = 1e-5
+# the catch band (keep_band): other starts tried with its rows, nearest the band first, before the full search
+BAND_SEEDS = 3
 # a pinned pump energy (plan_takeoff(e_pump=...)) keeps A within this of its value (rad; SLSQP fails on equal
 # bounds): e_pump within about 1e-5 J
 PIN_WIDTH = 1e-6
@@ -318,8 +320,10 @@ class _Problem:
         # first banded plan of d = 5, h = -0.5 ended at 12.577 rad, past 4 pi)
         from ricochet.can import container
         lo, hi = container.field_range(self.robot, "theta1f")
+        a = catch.CATCH_ARM_ANGLE
         return np.stack([(e - e_hi) / self.e_top, (e_lo - e) / self.e_top, (w_min - w1) / w_min,
-                         (w2 - q) / q, (-w2 - q) / q, (th1f - hi) / math.pi, (lo - th1f) / math.pi], axis=1)
+                         (w2 - q) / q, (-w2 - q) / q, (th2f - a) / a, (-th2f - a) / a,
+                         (th1f - hi) / math.pi, (lo - th1f) / math.pi], axis=1)
 
     def correction_size(self, r1, r2, r3, r4, th2f, tf, th1dd, dphi, ddphi):
         """How far the in-flight correction must move (theta2f, tf) for the release errors the firmware will
@@ -602,7 +606,7 @@ def _score(prob, x):
 def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
                  n_starts=3, n_solutions=1, max_starts=10, enough_starts=4, give_up_starts=10, stage2_rounds=4,
                  stage2_backoff=0.02, verify=True, e_start=None, start_weight=START_WEIGHT, table=None,
-                 fallback=True, e_pump=None, catch_band=None):
+                 fallback=True, e_pump=None, catch_band=None, band_search=True):
     """Plan one leap from bar A to bar B = (d, h): returns a TakeoffPlan or raises InfeasibleCourse.
 
     e_start: the swing energy (J above hanging at rest) the robot has when this leap's pump starts, e.g. the
@@ -671,8 +675,13 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         found, search = _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts,
                                      give_up_starts), "full"
     if catch_band is not None:
-        found = keep_band(prob, found, catch_band, stage2, lambda: _full_search(
-            prob, stage2, n_starts, n_solutions, max_starts, enough_starts, give_up_starts))
+        seeds = []
+        if table and hasattr(table, "pinned_starts") and e_start is not None:
+            seeds = [(n, x_) for _, _, n, x_ in table.pinned_starts(d, h, e_start, start_weight, prob.e_max)]
+        elif table:
+            seeds = list(table.starts(d, h))
+        found = keep_band(prob, found, catch_band, stage2, seeds, (lambda: _full_search(
+            prob, stage2, n_starts, n_solutions, max_starts, enough_starts, give_up_starts)) if band_search else None)
     objective, strategy, x, robust = found
     plan = _finish(prob, x, strategy, n_takeoff, n_flight)
     plan.robust, plan.objective, plan.e_start, plan.search = robust, float(objective), e_start, search
@@ -689,24 +698,29 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
     return plan
 
 
-def keep_band(prob, found, band, stage2, search=None):
+def keep_band(prob, found, band, stage2, seeds=(), search=None):
     """The plan found, moved so that its catch keeps band (catch.band_before: what the next leap asks of it) where
-    it can be: as it is when its catch is in the band already, else stage 1 and stage 2 from it with the band's
-    rows (a few SLSQP runs), else search() with them (the multi-start search: 0.2-6 s a leap). Returns found's
-    shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period more on
-    the next bar, or a landing)."""
+    it can be: as it is when its catch is in the band already; else stage 1 and stage 2 with the band's rows from
+    it, then from seeds (name, x): other starts, e.g. the warm-start table's plans at other pump energies, the
+    BAND_SEEDS nearest the band first; else search() with them (the multi-start search: 0.2-6 s a leap). Returns
+    found's shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period
+    more on the next bar, or a landing)."""
     objective, strategy, x, robust = found
     prob.set_catch_band(band)
     if robust and max(prob.violation(x)) <= 1e-4:
         return found
     if robust:
-        prob.robust = False
-        x1 = prob.solve(x, maxeval=200, ftol=STAGE2_FTOL, xtol=STAGE2_FTOL, ctol=STAGE2_CTOL)
-        ev, iv = prob.violation(x1)
-        if ev <= 1e-6 and iv <= 1e-4:
-            xa = _robust_stage(prob, x1, strategy, stage2)
-            if xa is not None:
-                return prob.objective(xa), strategy, xa, True
+        lo, hi = prob.bounds()
+        rest = [(n, np.clip(prob.with_slack(x_), lo, hi)) for n, x_ in seeds]
+        rest.sort(key=lambda s_: _band_gap(prob, s_[1]))
+        for name, x0 in [(strategy, x)] + rest[:BAND_SEEDS]:
+            prob.robust = False
+            x1 = prob.solve(x0, maxeval=200, ftol=STAGE2_FTOL, xtol=STAGE2_FTOL, ctol=STAGE2_CTOL)
+            ev, iv = prob.violation(x1)
+            if ev <= 1e-6 and iv <= 1e-4:
+                xa = _robust_stage(prob, x1, name, stage2)
+                if xa is not None:
+                    return prob.objective(xa), name, xa, True
         if search:
             try:
                 got = search()
@@ -716,6 +730,17 @@ def keep_band(prob, found, band, stage2, search=None):
                 return got
     prob.catch_band = None
     return found
+
+
+def _band_gap(prob, x):
+    """How far a point's catch is outside the band (the largest of the band's rows; <= 0 inside)."""
+    A, th10, c, th2f, tf, _ = prob.unpack(x)
+    rel = prob.release(A, th10, c)
+    rx, ry, th1f, H = leapsim.flight_end_arrays(prob.m, *(np.atleast_1d(v) for v in rel.as_tuple()), prob.d,
+                                                prob.h, np.atleast_1d(th2f), np.atleast_1d(tf))
+    rows = prob.catch_rows(*(np.atleast_1d(v) for v in rel.as_tuple()), th1f, H, np.atleast_1d(th2f),
+                           np.atleast_1d(tf))
+    return float(np.max(rows)) + float(np.hypot(rx[0], ry[0]))
 
 
 def _robust_stage(prob, x1, name, stage2):
