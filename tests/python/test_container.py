@@ -124,3 +124,11 @@ def test_missing_field(fields, robot):
     with pytest.raises(C.ContainerError) as ei:
         C.encode(f, robot)
     assert ei.value.field == "H0" and "missing" in str(ei.value)
+
+
+def test_a_container_error_crosses_a_process_boundary():
+    # raised in a planner process (ricochet robust, the traverse's pool) it must unpickle with its field and reason
+    import pickle
+    from ricochet.can.container import ContainerError
+    e = pickle.loads(pickle.dumps(ContainerError("theta1f", "15.6 outside [-6.28, 12.57]")))
+    assert isinstance(e, ContainerError) and e.field == "theta1f" and "15.6" in str(e)

@@ -199,3 +199,14 @@ def test_a_band_no_plan_can_keep_leaves_the_plan_as_found():
     assert (p.theta10, p.theta2f, p.tf, p.e_pump) == pytest.approx((free.theta10, free.theta2f, free.tf, free.e_pump))
     with pytest.raises(ValueError, match="e_lo < e_hi"):
         plan_takeoff(2.5, 0.0, robot=r, catch_band=(6.0, 5.0, 1.5))
+
+
+def test_a_plan_the_container_cannot_hold_is_not_returned():
+    # d = 6.4, h = -0.4 once got a plan with theta1f = 15.56 rad (past the container's 4 pi): the campaign's encoder
+    # refused it and its process pool broke; the verdict now rejects such an optimum and the search goes on
+    from ricochet.can import container
+    r = load()
+    p = plan_takeoff(6.4, -0.4, robot=r)
+    lo, hi = container.field_range(r, "theta1f")
+    assert lo <= p.theta1f <= hi
+    assert container.decode(encode_container(p.fields(), plan_id=1, robot=r))["plan_id"] == 1

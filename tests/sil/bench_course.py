@@ -1,5 +1,6 @@
 """`make bench-course`: the default course flown by `ricochet traverse` in the SIL over CAN, continuous (the next
-plan armed at the catch, the default) and with the old 2 s dwell on each bar, and the report's course figures:
+plan armed at the catch, the default), with the old 2 s dwell on each bar, and continuous with the opt-in catch
+band (--catch-band, docs/control.md "The catch band"), and the report's course figures and planning time:
 course speed, time from the start to the first release, time per leap, the shoulder's work per metre. The figures
 are simulated time (deterministic for a given arming tick; the arming tick follows the host, so they can move a
 little between runs). Writes a markdown section for docs/BENCHMARKS.md. Usage: bench_course.py OUT.md COURSE"""
@@ -10,15 +11,15 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-DWELLS = (0.0, 2.0)
+RUNS = ((0.0, ()), (2.0, ()), (0.0, ("--catch-band",)))   # (dwell s, options)
 TARGET_SPEED = 1.0        # m/s, issue 13
 TARGET_FIRST_S = 5.0      # s from rest to the first release, issue 13
 
 
-def fly(course, dwell, tmp):
-    rep = Path(tmp) / f"dwell{dwell:g}"
+def fly(course, dwell, opts, tmp):
+    rep = Path(tmp) / f"dwell{dwell:g}{''.join(opts)}"
     cmd = [str(REPO / ".venv/bin/ricochet"), "traverse", "--course", course, "--dwell", f"{dwell:g}", "--report",
-           str(rep), "--no-animation", "--quiet"]
+           str(rep), "--no-animation", "--quiet", *opts]
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
     if not (rep / "summary.json").exists():
         raise SystemExit(f"bench-course: {' '.join(cmd)} wrote no report (exit {p.returncode}): {p.stderr.strip()}")
@@ -33,30 +34,32 @@ def main(argv):
     out, course = Path(argv[0]), argv[1]
     runs = []
     with tempfile.TemporaryDirectory(prefix="bench-course-") as tmp:
-        for dw in DWELLS:
-            runs.append((dw, *fly(course, dw, tmp)))
-    name = runs[0][2]["course"]
+        for dw, opts in RUNS:
+            runs.append((dw, " ".join(opts) or "-", *fly(course, dw, opts, tmp)))
+    name = runs[0][3]["course"]
     lines = ["## Course traverse: speed, time per leap, shoulder work", "",
              f"Command: `make bench-course` (tests/sil/bench_course.py running `ricochet traverse --course {course} "
              "--dwell D --no-animation`, the figures from its summary.json `metrics` and per-leap timing; "
              "docs/demo.md). D = 0: the next plan armed at the catch (the default, what `make demo` flies); D = 2: "
-             f"the former default. Issue 13's targets: course speed >= {TARGET_SPEED:g} m/s, first release <= "
+             f"the former default; --catch-band: the opt-in catch band (docs/control.md, 'The catch band'). Planning s: the "
+             "traverse's own wall time for planning the course. Issue 13's targets: course speed >= {TARGET_SPEED:g} m/s, first release <= "
              f"{TARGET_FIRST_S:g} s after the start at rest. Simulated seconds.", "",
-             "| course | dwell s | result | first release s (target) | first release to last catch s | distance m | "
-             "course speed m/s (target) | shoulder work J/m: abs (in, out) | simulated s |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for dw, rc, s in runs:
+             "| course | dwell s | options | result | first release s (target) | first release to last catch s | "
+             "distance m | course speed m/s (target) | shoulder work J/m: abs (in, out) | simulated s | planning s "
+             "(wall) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for dw, opt, rc, s in runs:
         m = s["metrics"]
         wm = m["shoulder_work_J_per_m"]
         work = "-" if not wm else f"{wm['abs_J']:.2f} ({wm['positive_J']:.2f}, {wm['negative_J']:.2f})"
         fr, sp = m["t_first_release_s"], m["course_speed_m_s"]
-        lines.append(f"| {name} | {dw:g} | {s['result']} (exit {rc}) | {_f(fr)} "
+        lines.append(f"| {name} | {dw:g} | {opt} | {s['result']} (exit {rc}) | {_f(fr)} "
                      f"({'<=' if fr is not None and fr <= TARGET_FIRST_S else 'NOT <='} {TARGET_FIRST_S:g}) | "
                      f"{_f(m['traverse_s'])} | {m['distance_m']:g} | {_f(sp, '{:.3f}')} "
                      f"({'>=' if sp is not None and sp >= TARGET_SPEED else 'NOT >='} {TARGET_SPEED:g}) | {work} | "
-                     f"{s['sim_time_s']} |")
-    for dw, rc, s in runs:
-        lines += ["", f"Per leap, dwell {dw:g} s (on the bar: from the catch of the bar it leaps from, or the start, "
+                     f"{s['sim_time_s']} | {_f((s.get('timing') or {}).get('plan_s'), '{:.1f}')} |")
+    for dw, opt, rc, s in runs:
+        lines += ["", f"Per leap, dwell {dw:g} s, options {opt} (on the bar: from the catch of the bar it leaps from, or the start, "
                   "to its release; pump: from the arming to the release):", "",
                   "| leap | d, h m | result | on the bar s | pump s | release to release s | flight s | "
                   "shoulder work J: abs (in, out) |", "|---|---|---|---|---|---|---|---|"]

@@ -34,6 +34,9 @@ class ContainerError(ValueError):
         self.field = field
         self.reason = reason
 
+    def __reduce__(self):   # so it crosses a process pool (the default pickles only the message)
+        return ContainerError, (self.field, self.reason)
+
 
 def _f32(x):
     return float(np.float32(x))

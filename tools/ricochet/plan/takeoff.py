@@ -447,8 +447,15 @@ class _Problem:
         the epigraph variable set to the polished peak torque, then every nominal row within tol. Returns the
         polished x, or None."""
         A, th10, c, th2f, tf, _ = self.unpack(x)
-        sol = leapsim.solve_flight(self.m, self.release(A, th10, c), self.d, self.h, th2f, tf)
+        rel = self.release(A, th10, c)
+        sol = leapsim.solve_flight(self.m, rel, self.d, self.h, th2f, tf)
         if sol is None:
+            return None
+        # a catch the plan container cannot hold is no plan (d = 6.4, h = -0.4 found one at theta1f = 15.56 rad,
+        # past 4 pi, and the campaign's encoder refused it)
+        from ricochet.can import container
+        lo, hi = container.field_range(self.robot, "theta1f")
+        if not lo <= leapsim.flight_end(self.m, rel, self.d, self.h, sol[0], sol[1])[1] <= hi:
             return None
         xp = np.array(x, float)
         xp[2 + self.nc], xp[3 + self.nc] = sol[0], sol[1]
