@@ -41,9 +41,10 @@ def main(argv):
              f"Command: `make bench-course` (tests/sil/bench_course.py running `ricochet traverse --course {course} "
              "--dwell D --no-animation`, the figures from its summary.json `metrics` and per-leap timing; "
              "docs/demo.md). D = 0: the next plan armed at the catch (the default, what `make demo` flies); D = 2: "
-             f"the former default; --catch-band: the opt-in catch band (docs/control.md, 'The catch band'). Planning s: the "
-             "traverse's own wall time for planning the course. Issue 13's targets: course speed >= {TARGET_SPEED:g} m/s, first release <= "
-             f"{TARGET_FIRST_S:g} s after the start at rest. Simulated seconds.", "",
+             "the former default; --catch-band: the opt-in catch band (docs/control.md, 'The catch band'). Planning "
+             "s: the traverse's own wall time for planning the course. Issue 13's targets: course speed >= "
+             f"{TARGET_SPEED:g} m/s, first release <= {TARGET_FIRST_S:g} s after the start at rest. Simulated "
+             "seconds.", "",
              "| course | dwell s | options | result | first release s (target) | first release to last catch s | "
              "distance m | course speed m/s (target) | shoulder work J/m: abs (in, out) | simulated s | planning s "
              "(wall) |",
