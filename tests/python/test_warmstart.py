@@ -128,10 +128,23 @@ def test_the_generator_writes_a_table_the_planner_uses(tmp_path, monkeypatch):
     out = tmp_path / "table.json"
     warmstart.build(out, jobs=1, log=lambda *_: None)
     doc = json.loads(out.read_text())
-    assert len(doc["nodes"]) == 4 and all(len(n["plans"]) == 2 for n in doc["nodes"])
+    assert len(doc["nodes"]) == 4 and all(len(n["plans"]) == 3 for n in doc["nodes"])   # two levels, the band
     assert all(n["plans"][0] is not None for n in doc["nodes"])
     t = warmstart.load_for(R, Margins(), 0.5, 0.0, 8, 64, 64, path=out)
     assert t is not None
+    # the band's entries keep it: their catches stay below 0.92 e_wrap, and the planner starts from them
+    from ricochet.plan import catch
+    from ricochet.plan.takeoff import _Problem
+    band = catch.band_before(R)
+    banded = [n for n in doc["nodes"] if n["plans"][2] is not None]
+    assert banded and all(n["plans"][2]["from"] == "catch band" for n in banded)
+    for n in banded:
+        prob = _Problem(R, n["d"], n["h"], 0.5, 0.0, 8, Margins())
+        prob.set_catch_band(band)
+        assert max(prob.violation(np.asarray(n["plans"][2]["x"]))) <= 1e-4
+    assert t.band_starts(4.2, 0.1)
+    pb = plan_takeoff(4.2, 0.1, robot=R, table=t, catch_band=band, band_search=False)
+    assert pb.catch_band is not None and catch.after_plan(R, pb.to_json()).energy <= band[1] + 0.01
     p = plan_takeoff(4.2, 0.1, robot=R, table=t)
     assert p.search == "table" and p.robust
     with pytest.raises(InfeasibleCourse, match="table"):

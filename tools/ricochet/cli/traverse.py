@@ -99,8 +99,10 @@ def _plan_one(job):
     h[, e_start[, start[, band]]]): e_start the swing level the leap's pump starts from; start the state the previous
     catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; seeded from the warm-start
     table; its fallback, from a back extreme on the same table, is the firmware's own), or None; band the catch
-    band for the leap after it (ricochet.plan.catch.band_before), or None: kept where the plan can keep it
-    (takeoff.keep_band). On the way first, from e_start when there is none."""
+    band for the leap after it (ricochet.plan.catch.band_before), or None: kept where the plan can keep it from the
+    warm-start table's starts (takeoff.keep_band without the multi-start search: over 57 chained leaps that kept
+    30 of 47 against 33, at a mean of 1.16 s a leap against 2.03 s). On the way first, from e_start when there
+    is none."""
     i, d, h = job[:3]
     e_start, start, band = (tuple(job[3:]) + (None, None, None))[:3]
     from ricochet.params import load
@@ -116,10 +118,10 @@ def _plan_one(job):
         for bd in ((band, None) if band is not None else (None,)):
             try:
                 if on_the_way:
-                    plan = plan_ricochet(d, h, start, robot=robot, catch_band=bd)
+                    plan = plan_ricochet(d, h, start, robot=robot, catch_band=bd, band_search=False)
                     plan.e_start = e_start
                 else:
-                    plan = plan_takeoff(d, h, robot=robot, e_start=e_start, catch_band=bd)
+                    plan = plan_takeoff(d, h, robot=robot, e_start=e_start, catch_band=bd, band_search=False)
                 blob = encode_container(plan.fields(), plan_id=PLAN_ID_BASE + i + 1)
                 break
             except ContainerError as e:

@@ -682,11 +682,11 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         found, search = _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts,
                                      give_up_starts), "full"
     if catch_band is not None:
-        seeds = []
+        seeds = list(table.band_starts(d, h)) if table and hasattr(table, "band_starts") else []
         if table and hasattr(table, "pinned_starts") and e_start is not None:
-            seeds = [(n, x_) for _, _, n, x_ in table.pinned_starts(d, h, e_start, start_weight, prob.e_max)]
+            seeds += [(n, x_) for _, _, n, x_ in table.pinned_starts(d, h, e_start, start_weight, prob.e_max)]
         elif table:
-            seeds = list(table.starts(d, h))
+            seeds += list(table.starts(d, h))
         found = keep_band(prob, found, catch_band, stage2, seeds, (lambda: _full_search(
             prob, stage2, n_starts, n_solutions, max_starts, enough_starts, give_up_starts)) if band_search else None)
     objective, strategy, x, robust = found
@@ -708,8 +708,8 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
 def keep_band(prob, found, band, stage2, seeds=(), search=None):
     """The plan found, moved so that its catch keeps band (catch.band_before: what the next leap asks of it) where
     it can be: as it is when its catch is in the band already; else stage 1 and stage 2 with the band's rows from
-    it, then from seeds (name, x): other starts, e.g. the warm-start table's plans at other pump energies, the
-    BAND_SEEDS nearest the band first; else search() with them (the multi-start search: 0.2-6 s a leap). Returns
+    the BAND_SEEDS nearest the band of it and seeds (name, x: other starts, e.g. the warm-start table's plans that
+    keep the band and its plans at other pump energies); else search() with them (the multi-start search: 0.2-6 s a leap). Returns
     found's shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period
     more on the next bar, or a landing)."""
     objective, strategy, x, robust = found
@@ -718,16 +718,13 @@ def keep_band(prob, found, band, stage2, seeds=(), search=None):
         return found
     if robust:
         lo, hi = prob.bounds()
-        rest = [(n, np.clip(prob.with_slack(x_), lo, hi)) for n, x_ in seeds]
-        rest.sort(key=lambda s_: _band_gap(prob, s_[1]))
-        for name, x0 in [(strategy, x)] + rest[:BAND_SEEDS]:
-            prob.robust = False
-            x1 = prob.solve(x0, maxeval=200, ftol=STAGE2_FTOL, xtol=STAGE2_FTOL, ctol=STAGE2_CTOL)
-            ev, iv = prob.violation(x1)
-            if ev <= 1e-6 and iv <= 1e-4:
-                xa = _robust_stage(prob, x1, name, stage2)
-                if xa is not None:
-                    return prob.objective(xa), name, xa, True
+        tries = [(strategy, x)] + [(n, np.clip(prob.with_slack(x_), lo, hi)) for n, x_ in seeds]
+        tries.sort(key=lambda s_: _band_gap(prob, s_[1]))   # (stable: the plan found first among equals)
+        for name, x0 in tries[:BAND_SEEDS]:
+            # stage 2 at once (as from the warm-start table; stage 1 first cost 0.3-0.8 s a leap for the same plans)
+            xa = _robust_stage(prob, x0, name, stage2)
+            if xa is not None:
+                return prob.objective(xa), name, xa, True
         if search:
             try:
                 got = search()
