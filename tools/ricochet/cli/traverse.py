@@ -100,9 +100,9 @@ def _plan_one(job):
     catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; seeded from the warm-start
     table; its fallback, from a back extreme on the same table, is the firmware's own), or None; band the catch
     band for the leap after it (ricochet.plan.catch.band_before), or None: kept where the plan can keep it from the
-    warm-start table's starts (takeoff.keep_band without the multi-start search: over 57 chained leaps that kept
-    30 of 47 against 33, at a mean of 1.16 s a leap against 2.03 s). On the way first, from e_start when there
-    is none."""
+    warm-start table's starts (takeoff.keep_band without the multi-start search: over 57 chained leaps it kept 31
+    of 47 at a mean of 1.16 s a leap; with the search, on an earlier build, 33 at 2.03 s). On the way first, from
+    e_start when there is none."""
     i, d, h = job[:3]
     e_start, start, band = (tuple(job[3:]) + (None, None, None))[:3]
     from ricochet.params import load
@@ -324,7 +324,7 @@ class Follower:
             band = catch.band_before(r) if self.catch_band and i + 1 < len(self.gaps) else None
             try:
                 plan = plan_takeoff(d, h, robot=r, margins=margins, e_start=self.energy if i > 0 else None,
-                                    catch_band=band)
+                                    catch_band=band, band_search=False)
             except InfeasibleCourse:
                 if band is None:
                     raise
