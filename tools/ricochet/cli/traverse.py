@@ -105,12 +105,12 @@ def _plan_one(job):
     e_start when there is none."""
     i, d, h = job[:3]
     e_start, start, band = (tuple(job[3:]) + (None, None, None))[:3]
+    from ricochet.can.container import ContainerError
     from ricochet.params import load
     from ricochet.plan.takeoff import InfeasibleCourse, encode_container, plan_takeoff
     from ricochet.plan.ricochet import plan_ricochet
     t0 = time.perf_counter()
     robot = load()
-    from ricochet.can.container import ContainerError
     plan, blob, reason = None, None, None
     for on_the_way in ((True, False) if start is not None else (False,)):
         # a plan outside the container's ranges (e.g. one more somersault than theta1f may hold) is none: with

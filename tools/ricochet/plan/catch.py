@@ -151,16 +151,18 @@ def pump_start_level(robot, state):
 
 
 # The catch a leap with another after it is planned to leave on bar B (ricochet.plan.takeoff's catch band): below
-# e_wrap, so the swing after it is the next take-off's and there is no landing to do (a catch above it is landed first: 1.4-1.7 s of landing law, then a
-# period on the bar), with room for a robot that is not the model; swinging forwards, so a take-off on the way has
-# a swing to start on; and with the arm's rate within a ratio of the link's, the posture line it starts on.
-CATCH_WRAP_FRAC = 0.92    # e_hi = this of e_wrap (27.0 J for TABLE I: 2.4 J below going over the bar)
+# e_wrap, so the swing after it is the next take-off's and there is no landing to do (a catch above it is landed
+# first: 1.4-1.7 s of landing law, then a period on the bar), with room for a robot that is not the model; swinging
+# forwards, so a take-off on the way has a swing to start on; and with the arm nearly still and away from its limit.
+CATCH_WRAP_FRAC = 0.92    # e_hi = this of e_wrap (27.1 J for TABLE I: 2.4 J below going over the bar)
 CATCH_MIN_RATE = 1.5      # rad/s forwards just after the catch (the take-off on the way needs 1.0)
 CATCH_ARM_RATE = 3.0      # |theta2'| <= this just after the catch, rad/s (with a ratio row, 2.5 theta1', the SIL's arm
 #                           turned at 9-14 rad/s after the default course's leap 4 and the shoulder sat at 40 N m)
 CATCH_ARM_ANGLE = 2.0     # |theta2| <= this at the catch, rad (long.json's leap 1 caught at 2.62 rad, 0.08 from the
 #                           plan's angle limit, moving towards it: the shoulder sat at 40 N m and the swing fell from
 #                           26.3 J to 5.7 J in 0.3 s)
+
+
 def check_band(band):
     """A catch band (e_lo, e_hi, w_min) as three floats; ValueError with the reason when it is not one."""
     try:

@@ -195,6 +195,8 @@ class _Problem:
         self.backoff = 0.0
         self.ntau = 2 * (len(self.ic) + n_flight_check + 1)
         self.catch_band = None   # (e_lo, e_hi, w_min): set_catch_band
+        from ricochet.can import container
+        self.th1f_range = container.field_range(robot, "theta1f")   # what the plan container can hold
 
     # -- the shape and its take-off swing --
     def shape(self, A, th10, c, fine=False):
@@ -307,20 +309,17 @@ class _Problem:
 
     def set_catch_band(self, band):
         """Ask the catch to leave band = (e_lo, e_hi, w_min) on bar B: an energy between e_lo and e_hi J, swinging
-        forwards at w_min rad/s or more, the arm moving at most catch.CATCH_RATE_RATIO times that (the posture
-        line a take-off on the way starts on: ricochet.plan.ricochet)."""
+        forwards at w_min rad/s or more, the arm within catch.CATCH_ARM_RATE and catch.CATCH_ARM_ANGLE."""
         self.catch_band = catch.check_band(band)
 
     def catch_rows(self, r1, r2, r3, r4, th1f, H, th2f, tf):
         """The band's rows (<= 0 inside), scaled to O(1)."""
         e_lo, e_hi, w_min = self.catch_band
         e, w1, w2 = self.catch_state(r1, r2, r3, r4, th1f, H, th2f, tf)
-        q = catch.CATCH_ARM_RATE
+        q, a = catch.CATCH_ARM_RATE, catch.CATCH_ARM_ANGLE
         # and theta1f within the plan container's range: a catch that sheds energy turns the body further (the
         # first banded plan of d = 5, h = -0.5 ended at 12.577 rad, past 4 pi)
-        from ricochet.can import container
-        lo, hi = container.field_range(self.robot, "theta1f")
-        a = catch.CATCH_ARM_ANGLE
+        lo, hi = self.th1f_range
         return np.stack([(e - e_hi) / self.e_top, (e_lo - e) / self.e_top, (w_min - w1) / w_min,
                          (w2 - q) / q, (-w2 - q) / q, (th2f - a) / a, (-th2f - a) / a,
                          (th1f - hi) / math.pi, (lo - th1f) / math.pi], axis=1)
@@ -453,8 +452,7 @@ class _Problem:
             return None
         # a catch the plan container cannot hold is no plan (d = 6.4, h = -0.4 found one at theta1f = 15.56 rad,
         # past 4 pi, and the campaign's encoder refused it)
-        from ricochet.can import container
-        lo, hi = container.field_range(self.robot, "theta1f")
+        lo, hi = self.th1f_range
         if not lo <= leapsim.flight_end(self.m, rel, self.d, self.h, sol[0], sol[1])[1] <= hi:
             return None
         xp = np.array(x, float)
@@ -707,10 +705,10 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
 
 def keep_band(prob, found, band, stage2, seeds=(), search=None):
     """The plan found, moved so that its catch keeps band (catch.band_before: what the next leap asks of it) where
-    it can be: as it is when its catch is in the band already; else stage 1 and stage 2 with the band's rows from
-    the BAND_SEEDS nearest the band of it and seeds (name, x: other starts, e.g. the warm-start table's plans that
-    keep the band and its plans at other pump energies); else search() with them (the multi-start search: 0.2-6 s a leap). Returns
-    found's shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period
+    it can be: as it is when its catch is in the band already; else stage 2 with the band's rows from the
+    BAND_SEEDS nearest the band of it and seeds (name, x: other starts, e.g. the warm-start table's plans that keep
+    the band and its plans at other pump energies); else search() with them (the multi-start search: 0.2-6 s a
+    leap). Returns found's shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period
     more on the next bar, or a landing)."""
     objective, strategy, x, robust = found
     prob.set_catch_band(band)
