@@ -128,7 +128,7 @@ def test_the_course_chain_with_the_catch_band_leaves_no_landing_before_the_next_
     # a 5 m leap from rest, then 3 m: without the band its catch leaves more than e_wrap (landed first, no take-off
     # on the way); with it the catch keeps the band, and the next leap is planned from its swing
     course = Course("band", [(0.0, 0.0), (5.0, 0.0), (8.0, 0.0)])
-    free, _, _ = plan_course(course, 1, lambda s: None)
+    free, _, _ = plan_course(course, 1, lambda s: None, catch_band=False)
     plans, blobs, failure = plan_course(course, 1, lambda s: None, catch_band=True)
     assert failure is None and len(plans) == 2
     band = catch.band_before(ROBOT)

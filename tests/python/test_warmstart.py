@@ -149,3 +149,24 @@ def test_the_generator_writes_a_table_the_planner_uses(tmp_path, monkeypatch):
     assert p.search == "table" and p.robust
     with pytest.raises(InfeasibleCourse, match="table"):
         plan_takeoff(4.2, 0.1, robot=R, table=warmstart.Fixed([]), fallback=False)
+
+
+def test_the_catch_band_is_asked_only_where_the_table_found_it(table):
+    # the table's fourth pass says where a plan keeps the band: the longest leaps arrive too fast for it, and there
+    # the planner gives the plan without the band at once (keep_band took 1.7-3.1 s a leap to find none again)
+    from ricochet.plan.takeoff import band_out_of_reach
+    band = catch.band_before(R)
+    cells = [(float(d), h) for d in np.arange(2.75, 8.0, 0.5) for h in (-0.4, 0.1, 0.4)]
+    far = [c for c in cells if band_out_of_reach(table, *c)]
+    near = [c for c in cells if not band_out_of_reach(table, *c)]
+    assert far and near and min(d for d, _ in far) > max(d for d, _ in near) - 3.0
+    assert all(not table.band_starts(*c) for c in far) and all(table.band_starts(*c) for c in near)
+    assert not band_out_of_reach(table, 8.5, 0.0) and not band_out_of_reach(None, 7.5, 0.0)   # not known: tried
+    d, h = far[len(far) // 2]
+    p = plan_takeoff(d, h, robot=R, e_start=20.0, catch_band=band, band_search=False)
+    q = plan_takeoff(d, h, robot=R, e_start=20.0)
+    assert p.catch_band is None and p.robust and (p.coeffs, p.e_pump, p.tf) == (q.coeffs, q.e_pump, q.tf)
+    d, h = near[0]
+    p = plan_takeoff(d, h, robot=R, e_start=20.0, catch_band=band, band_search=False)
+    assert p.search == "table" and p.robust and p.catch_band == pytest.approx(list(band))
+    assert catch.after_plan(R, p.to_json()).energy <= band[1] + 0.01

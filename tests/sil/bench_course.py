@@ -1,6 +1,7 @@
 """`make bench-course`: the default course flown by `ricochet traverse` in the SIL over CAN, continuous (the next
-plan armed at the catch, the default), with the old 2 s dwell on each bar, and continuous with the opt-in catch
-band (--catch-band, docs/control.md "The catch band"), and the report's course figures and planning time:
+plan armed at the catch, each catch kept in the catch band where the planner can: the defaults), with the old
+2 s dwell on each bar, and continuous without the catch band (--no-catch-band, docs/control.md "The catch
+band"), and the report's course figures and planning time:
 course speed, time from the start to the first release, time per leap, the shoulder's work per metre. The figures
 are simulated time (deterministic for a given arming tick; the arming tick follows the host, so they can move a
 little between runs). Writes a markdown section for docs/BENCHMARKS.md. Usage: bench_course.py OUT.md COURSE"""
@@ -11,7 +12,7 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-RUNS = ((0.0, ()), (2.0, ()), (0.0, ("--catch-band",)))   # (dwell s, options)
+RUNS = ((0.0, ()), (2.0, ()), (0.0, ("--no-catch-band",)))   # (dwell s, options)
 TARGET_SPEED = 1.0        # m/s, issue 13
 TARGET_FIRST_S = 5.0      # s from rest to the first release, issue 13
 
@@ -41,7 +42,8 @@ def main(argv):
              f"Command: `make bench-course` (tests/sil/bench_course.py running `ricochet traverse --course {course} "
              "--dwell D --no-animation`, the figures from its summary.json `metrics` and per-leap timing; "
              "docs/demo.md). D = 0: the next plan armed at the catch (the default, what `make demo` flies); D = 2: "
-             "the former default; --catch-band: the opt-in catch band (docs/control.md, 'The catch band'). Planning "
+             "the former default; --no-catch-band: the catches not asked to keep the catch band (docs/control.md, 'The "
+             "catch band'). Planning "
              "s: the traverse's own wall time for planning the course. Issue 13's targets: course speed >= "
              f"{TARGET_SPEED:g} m/s, first release <= {TARGET_FIRST_S:g} s after the start at rest. Simulated "
              "seconds.", "",

@@ -67,7 +67,8 @@ def flown(tmp_path_factory, sil_bin):
     sil.write_course(sil.Course("R101-3", BARS), course)
     rep = tmp / "report"
     p = subprocess.run([sys.executable, "-m", "ricochet", "traverse", "--course", str(course), "--report", str(rep),
-                        "--no-animation", "--quiet"], capture_output=True, text=True, cwd=REPO, timeout=900,
+                        "--no-animation", "--quiet", "--no-catch-band"],   # the catches above e_wrap land first
+                       capture_output=True, text=True, cwd=REPO, timeout=900,
                        env={"PYTHONPATH": str(REPO / "tools"), "PATH": "/usr/bin:/bin",
                             **({"RICOCHET_SIL": str(sil.SIL_BIN)} if "RICOCHET_SIL" in os.environ else {})})
     assert p.returncode == 0, p.stdout + p.stderr

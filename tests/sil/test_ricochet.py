@@ -56,8 +56,9 @@ def test_a_take_off_on_the_way_that_heads_off_is_flown_from_a_back_extreme_on_it
     # three 3 m leaps on the level: leap 3 is planned on the way from leap 2's catch, queued in time (5x real time),
     # entered, and its release heads off in z at the end of the steering, so the firmware flies the same plan from a
     # back extreme instead (phase.c rico_fall_back): its table goes on below the catch back to the pump constraint,
-    # the start pass finds its rest start there, and the leap is caught with no word from the host
-    p, s = traverse(tmp_path, [(0.0, 0.0), (3.0, 0.0), (6.0, 0.0), (9.0, 0.0)], "--realtime", "5")
+    # the start pass finds its rest start there, and the leap is caught with no word from the host. Without the catch
+    # band: the plans with it (kept in the band) take off on the way to the end on this course
+    p, s = traverse(tmp_path, [(0.0, 0.0), (3.0, 0.0), (6.0, 0.0), (9.0, 0.0)], "--realtime", "5", "--no-catch-band")
     assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
     ev = [e[1] for e in s["events"]]
     assert s["leaps"][2]["planned"]["strategy"] == "ricochet"   # the plan flown is the one made on the way

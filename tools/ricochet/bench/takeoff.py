@@ -111,6 +111,50 @@ def on_the_way(robot, n=N_RANDOM, seed=SEED):
             "rico_max_s": max(rico_s, default=float("nan"))}
 
 
+N_CHAIN, CHAIN_LEAPS = 12, 6   # random courses of the chain benchmark: leaps each, d ~ U[2.5, 8] m, h ~ U[-0.5, 0.5] m
+SHIPPED = ("default", "long", "short", "stairs")   # and the courses sil/courses ships
+
+
+def course_chains(robot, n=N_CHAIN, seed=SEED):
+    """Whole courses planned the way the traverse plans them (ricochet.cli.traverse._chained: each leap from the
+    swing the previous catch leaves, on the way where it can), with the catch band (the traverse's default) and
+    without it (--no-catch-band): per leap wall and CPU time, leaps planned on the way, catches that keep the band,
+    catches above e_wrap (a landing before the next leap). The shipped courses and n random ones."""
+    from ricochet.cli.traverse import _chained
+    from ricochet.sim.sil import load_course
+    rng = np.random.default_rng(seed + 2)
+    courses = [[(float(d), float(h)) for d, h in zip(rng.uniform(2.5, 8.0, CHAIN_LEAPS),
+                                                       rng.uniform(-0.5, 0.5, CHAIN_LEAPS))] for _ in range(n)]
+    root = Path(__file__).resolve().parents[3] / "sil" / "courses"
+    courses = [load_course(root / f"{c}.json").gaps() for c in SHIPPED] + courses
+    e_wrap = catch.wrap_energy(robot)
+    out = {}
+    for band in (True, False):
+        wall, cpu, way, kept, above, n_next, failed = [], [], 0, 0, 0, 0, 0
+        for gaps in courses:
+            c0 = time.process_time()
+            for i, plan, _, _, dt in _chained(gaps, catch_band=band):
+                c1 = time.process_time()
+                if plan is None:
+                    failed += 1
+                    break
+                wall.append(dt)
+                cpu.append(c1 - c0)
+                c0 = c1
+                way += bool(plan.get("start"))
+                kept += bool(plan.get("catch_band"))
+                if i + 1 < len(gaps):
+                    n_next += 1
+                    above += catch.after_plan(robot, plan).energy >= e_wrap
+        q = sorted(wall)
+        out["band" if band else "no band"] = {
+            "courses": len(courses), "leaps": len(wall), "failed": failed, "on_the_way": way, "kept": kept,
+            "with_next": n_next, "above_wrap": above, "wall_median_s": statistics.median(wall),
+            "wall_p90_s": q[int(0.9 * (len(q) - 1))], "wall_max_s": q[-1], "wall_mean_s": statistics.mean(wall),
+            "cpu_median_s": statistics.median(cpu)}
+    return out
+
+
 WEIGHTS = (0.2, 0.5, 1.0, 2.0)
 
 
@@ -147,6 +191,7 @@ def main(argv=None):
     tm = timing(robot, courses, plain, es)
     wt = weights(robot, courses, plain, es)
     ow = on_the_way(robot)
+    ch = course_chains(robot)
     lines = [
         "## Take-off planner: reachable leaps across the range",
         "",
@@ -180,7 +225,21 @@ def main(argv=None):
         f"{ow['leap_median_s']:.3f} s, max {ow['leap_max_s']:.2f} s; the leaps planned on the way alone median "
         f"{ow['rico_median_s']:.3f} s, max {ow['rico_max_s']:.2f} s.",
         "",
-        "The start weight (`plan_takeoff(start_weight=...)`, default 0.5) over the first 16 of those courses: peak "
+        f"Whole courses planned as the traverse plans them (`ricochet.cli.traverse._chained`: each leap from the "
+        f"swing the previous catch leaves, on the way where it can; the sil/courses {', '.join(SHIPPED)} and "
+        f"{N_CHAIN} random courses of {CHAIN_LEAPS} leaps, `numpy.random.default_rng({SEED + 2})`, d ~ U[2.5, 8] m, "
+        "h ~ U[-0.5, 0.5] m), with the catch band (the traverse's default, docs/control.md 'The catch band') and "
+        "without it (`--no-catch-band`). Issue 13's target: at most 0.2 s median per leap.",
+        "",
+        "| catch band | leaps (courses) | not planned | on the way | catch kept in the band | catch above e_wrap |"
+        " wall median / p90 / max s per leap | wall mean s | CPU median s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ] + [f"| {k} | {v['leaps']} ({v['courses']}) | {v['failed']} | {v['on_the_way']} | {v['kept']}/{v['with_next']} | "
+         f"{v['above_wrap']}/{v['with_next']} | {v['wall_median_s']:.3f} / {v['wall_p90_s']:.2f} / "
+         f"{v['wall_max_s']:.2f} | {v['wall_mean_s']:.3f} | {v['cpu_median_s']:.3f} |" for k, v in ch.items()] + [
+        "",
+        "The start weight (`plan_takeoff(start_weight=...)`, default 0.5) over the first 16 random courses of the "
+        "planning-time table above: peak "
         "torque against the plan without e_start (rise), |e_pump - e_start| with it (pump) and without it:",
         "",
         "| weight | robust | peak tau rise median / max N m | pump median / mean J | without e_start median J |"
@@ -210,7 +269,8 @@ def main(argv=None):
             f"{'' if r['robust'] else ' (not robust)'} |")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"grid": rows, "timing": tm, "weights": wt, "on_the_way": ow}, indent=1))
+    out.with_suffix(".json").write_text(json.dumps({"grid": rows, "timing": tm, "weights": wt, "on_the_way": ow,
+                                                     "course_chains": ch}, indent=1))
     print(f"wrote {out}")
     return 0 if len(ok) == len(rows) else 1
 

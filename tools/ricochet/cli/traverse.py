@@ -82,10 +82,11 @@ def add_arguments(p):
                    help="plan each leap alone, not from the swing the previous catch leaves")
     p.add_argument("--no-ricochet", action="store_true",
                    help="take every leap off from a back extreme, none on the way from the swing a catch leaves")
-    p.add_argument("--catch-band", action="store_true",
-                   help="ask each catch but the last to leave the swing the next leap takes off on (below e_wrap, "
-                        "swinging forwards, the arm nearly still: ricochet.plan.catch.band_before); off by default: "
-                        "docs/control.md, 'The catch band'")
+    p.add_argument("--no-catch-band", dest="catch_band", action="store_false",
+                   help="plan each catch without asking it to leave the swing the next leap takes off on (by default "
+                        "every catch but the last is asked to stay below e_wrap, swinging forwards, the arm nearly "
+                        "still, where the planner can keep that: ricochet.plan.catch.band_before; docs/control.md, "
+                        "'The catch band')")
     p.add_argument("--replan", action="store_true",
                    help="once the firmware flies its identified robot, plan each later leap again for it before "
                         "arming it (a plan it refuses for that robot is planned again either way)")
@@ -100,9 +101,10 @@ def _plan_one(job):
     catch leaves, moving forwards, for a take-off on the way (ricochet.plan.ricochet; seeded from the warm-start
     table; its fallback, from a back extreme on the same table, is the firmware's own), or None; band the catch
     band for the leap after it (ricochet.plan.catch.band_before), or None: kept where the plan can keep it from the
-    warm-start table's starts (takeoff.keep_band without the multi-start search: over 57 chained leaps it kept 31
-    of 47 at a mean of 1.16 s a leap; with the search, on an earlier build, 33 at 2.03 s). On the way first, from
-    e_start when there is none."""
+    warm-start table's banded plans, not asked where the table has none (takeoff.band_out_of_reach), never with
+    the multi-start search (over 128 chained leaps of 24 courses: kept in 68 of 104, a median 0.20 s a leap
+    against 0.11 s without the band; docs/control.md, 'The catch band'). On the way first, from e_start when there
+    is none; on the way without the multi-start search either (search=False: 3 plans found in 40 searches, 28 s)."""
     i, d, h = job[:3]
     e_start, start, band = (tuple(job[3:]) + (None, None, None))[:3]
     from ricochet.can.container import ContainerError
@@ -118,7 +120,8 @@ def _plan_one(job):
         for bd in ((band, None) if band is not None else (None,)):
             try:
                 if on_the_way:
-                    plan = plan_ricochet(d, h, start, robot=robot, catch_band=bd, band_search=False)
+                    plan = plan_ricochet(d, h, start, robot=robot, catch_band=bd, search=False,
+                                         band_search=False)
                     plan.e_start = e_start
                 else:
                     plan = plan_takeoff(d, h, robot=robot, e_start=e_start, catch_band=bd, band_search=False)
@@ -158,7 +161,7 @@ def _results(gaps, jobs):
         yield _plan_one(j)
 
 
-def _chained(gaps, ricochet=True, first=0, prev=None, catch_band=False):
+def _chained(gaps, ricochet=True, first=0, prev=None, catch_band=True):
     """The leaps planned one after the other, each from the swing the previous catch leaves (the landing swing is
     the next take-off): leap 1 from rest, leap i + 1 from ricochet.plan.catch's prediction of leap i's impact; with
     ricochet, a take-off on the way from that state when the catch leaves no landing to do (below e_wrap) and a
@@ -191,7 +194,7 @@ def _start_after(robot, plan, ricochet=True):
     return catch.pump_start_level(robot, cs), cs.state() if go else None
 
 
-def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None, catch_band=False):
+def plan_course(course, jobs, say, chain=True, ricochet=True, first=0, prev=None, catch_band=True):
     """Plans the leaps in order of need; returns (plans, blobs, failure): the plans of the leaps before the first
     that cannot be planned, and failure = (index, reason) for that one (None when all were planned). chain: each
     leap planned for the swing level the previous one leaves (plan_takeoff's e_start), in order; else each alone
@@ -264,7 +267,7 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, catch_band=False):
+    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, catch_band=True):
         self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
         self.gaps, self.replan, self.catch_band = gaps, replan, catch_band
         self.plans = plans if plans is not None else [None] * len(self.blobs)   # the plans flown (the report's)
@@ -526,7 +529,7 @@ def fly(course, blobs, flown_bars, out, args, progress, plans=None):
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
             f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans,
-                         catch_band=getattr(args, "catch_band", False))
+                         catch_band=getattr(args, "catch_band", True))
             last_frame = time.monotonic()
             while proc.poll() is None:
                 got = False

@@ -42,13 +42,17 @@ RICOCHET_MARGINS = Margins(torque=0.6, rate=0.7)
 # off planner's plan of that leap takes 0.6 J; at 0.4-0.5 J no leap of a stairs course (3 m, +0.5 m) was planned
 FALLBACK_PUMP_ERROR = 0.3
 SEARCH_STARTS = 4        # the take-off planner's seeds tried at most when the seed plan's gives none (each costs
-#                          0.2-0.6 s; ten took up to 4.8 s for no plan)
+#                          0.2-0.6 s; ten took up to 4.8 s for no plan). The traverse does not search (search=False):
+#                          over those 128 leaps it found 3 plans on the way in 40 searches, for 28 s
 ON_TABLE = 1e-9          # rad: the simulations from the catch start this far above its node (the segment above it:
 #                          at the node itself the Hermite evaluation may take the transition's segment below)
 TRANSITION = 1.0         # rad: below the catch angle the table goes back to the pump constraint over at most this
 MIN_TRANSITION = 0.2     # ... and at least this: shorter where the fallback's rest start would lie inside it
 REST_CLEAR = 0.05        # rad: the rest start lies at least this far below the transition, on the pump constraint
 #                          (the firmware pumps on that line to its back extreme, then takes off on the table there)
+STAGE1_EVALS = 80        # SLSQP evaluations at most for stage 1 from the seed: over 128 chained leaps of 24 courses
+#                          (with and without the catch band) those that met the catch took 12-43, those that did not
+#                          up to 179 (a leap on the way that no seed reaches is the common case after a long catch)
 TABLE_SEEDS = 1          # the warm-start table's plans tried as seeds (without a seed plan): a second one found
 #                          none of 29 chained leaps the first missed, and cost up to 1.3 s
 FALLBACK_BELOW = 2.0     # rad: the fallback's rest start is looked for this far below the catch angle
@@ -220,11 +224,16 @@ def _seed_from(prob, plan):
     return np.concatenate([[A, th10], c0, [f["theta2f"], f["tf"], prob.mg.torque]])
 
 
+def _table(robot, k, b, degree, n_takeoff, n_flight):
+    """The warm-start table of the take-off planner's default margins (its plans from a back extreme), or None."""
+    from ricochet.plan import warmstart
+    return warmstart.load_for(robot, Margins(), k, b, degree, n_takeoff, n_flight)
+
+
 def _table_seeds(prob, robot, k, b, degree, n_takeoff, n_flight, n=TABLE_SEEDS):
     """Seeds from the warm-start table (ricochet.plan.warmstart): the plans of the course from a back extreme whose
     pump energy is nearest the catch's (pinned_starts), as the fields _seed_from reads; [] without a table."""
-    from ricochet.plan import warmstart
-    table = warmstart.load_for(robot, Margins(), k, b, degree, n_takeoff, n_flight)
+    table = _table(robot, k, b, degree, n_takeoff, n_flight)
     if not table or not hasattr(table, "pinned_starts"):
         return []
     base = _Problem(robot, prob.d, prob.h, k, b, degree, Margins())
@@ -271,7 +280,7 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
         prob.robust = False
         # stage 1 only meets the catch for stage 2 to start from: stage 2's stopping rule (the tight default took
         # 12 % more CPU over the chain of 40 leaps for the same 24 plans)
-        x1 = prob.solve(x0, maxeval=200, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL, ctol=takeoff.STAGE2_CTOL)
+        x1 = prob.solve(x0, maxeval=STAGE1_EVALS, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL, ctol=takeoff.STAGE2_CTOL)
         ev, iv = prob.violation(x1)
         if ev <= 1e-6 and iv <= 1e-4:
             xa = takeoff._robust_stage(prob, x1, "ricochet", stage2)
@@ -284,7 +293,10 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
             raise InfeasibleCourse(f"no take-off on the way keeps the correction margins at d = {d}, h = {h}")
     if found is None:
         raise InfeasibleCourse(f"the seed gives no take-off on the way at d = {d}, h = {h}")
-    if catch_band is not None:
+    if catch_band is not None and not band_search and takeoff.band_out_of_reach(_table(robot, k, b, degree, n_takeoff,
+                                                                                          n_flight), d, h):
+        prob.catch_band = None   # as plan_takeoff: the table found no plan of this gap that keeps the band
+    elif catch_band is not None:
         found = takeoff.keep_band(prob, found, catch_band, stage2, search=(lambda: takeoff._full_search(
             prob, stage2, 3, 1, SEARCH_STARTS, SEARCH_STARTS, SEARCH_STARTS)) if band_search else None)
     objective, _, x, robust = found

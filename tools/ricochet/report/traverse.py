@@ -17,6 +17,7 @@ PHASE_COLOURS = {"PUMP": "#fde9c4", "TAKEOFF": "#f9c58d", "FLIGHT": "#c9e4f6", "
 PLANNED_STATE = ("theta10", "theta20", "dtheta10", "dtheta20")
 TAKEOFF_FLIGHT = [sil.PHASES.index("TAKEOFF"), sil.PHASES.index("FLIGHT")]
 PUMP = sil.PHASES.index("PUMP")
+CATCH_SETTLE_S = 0.003   # s after the catch the energy is read on the new bar: past the impact's 1-2 ticks (test_catch_sil.py)
 
 
 def read_log(path):
@@ -76,7 +77,8 @@ def leap_rows(course, plans, plan_failure, res, s, log):
             row["planned"] = {"strategy": plan["strategy"], "e_pump": _r(plan["e_pump"], 3),
                               "release": [_r(plan[k]) for k in PLANNED_STATE], "flight_time_s": _r(plan["tf"]),
                               "catch_speed": _r(plan["catch_speed"], 3), "peak_torque": _r(plan["peak_torque"], 2),
-                              "body_turns": plan["body_turns"]}
+                              "body_turns": plan["body_turns"], "catch_energy": _r(plan.get("catch_energy"), 3),
+                              "catch_band": plan.get("catch_band")}   # asked of its catch and kept, or None
         lp = sil_leaps.get(i)
         if plan_failure and plan_failure[0] == i:
             row.update(status="not planned", reason=f"cannot be planned: {plan_failure[1]}")
@@ -107,9 +109,12 @@ def leap_rows(course, plans, plan_failure, res, s, log):
             rel = None
             if plan and lp.get("t_release") is not None and all(v is not None for v in lp["release_err"]):
                 rel = [_r(plan[k] + e) for k, e in zip(PLANNED_STATE, lp["release_err"])]
-            e_arm = e_rel = peak_tf = on_the_way = None
+            e_arm = e_rel = e_catch = peak_tf = on_the_way = None
             if log is not None:
                 e_arm = float(log["energy"][_at(log, lp["t_arm"])])
+                if lp.get("t_catch") is not None and lp["caught"]:
+                    # on the new bar, past the impact's own ticks (the SIL's catch takes 1-2 of them)
+                    e_catch = float(log["energy"][_at(log, lp["t_catch"] + CATCH_SETTLE_S)])
                 if lp.get("t_release") is not None:
                     e_rel = float(log["energy"][_at(log, lp["t_release"]) - 1])
                 # the planner's peak torque covers the take-off and the flight (the pump is the firmware's)
@@ -126,6 +131,7 @@ def leap_rows(course, plans, plan_failure, res, s, log):
                                "miss_mm": _r(lp["miss_mm"], 2), "catch_speed": _r(lp["catch_speed"], 3),
                                "energy_at_arm": _r(e_arm, 3), "energy_at_release": _r(e_rel, 3),
                                "energy_pumped": _r(None if e_rel is None else e_rel - e_arm, 3),
+                               "catch_energy": _r(e_catch, 3),
                                "peak_torque": _r(lp["peak_torque"], 2), "peak_torque_takeoff_flight": _r(peak_tf, 2),
                                "peak_rate": _r(lp["peak_rate"], 2), "correction": _r(lp["correction"]),
                                "t_arm": lp["t_arm"], "t_release": lp["t_release"], "t_catch": lp["t_catch"],
@@ -294,8 +300,9 @@ def markdown(summ):
            *metrics_markdown(summ.get("metrics")),
            "| leap | gap d, h (m) | result | take-off planned: theta1, theta2 (rad); rates (rad/s) | take-off "
            "achieved | flight s (plan) | miss mm | catch speed m/s (plan) | energy J at arm -> release (plan pump "
-           "target) | peak torque N m: whole leap; take-off + flight (plan) |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "target) | catch energy J (plan; * kept in the catch band) | peak torque N m: whole leap; take-off + "
+           "flight (plan) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         p, a = r.get("planned") or {}, r.get("achieved") or {}
         st = lambda v: "-" if not v or any(x is None for x in v) else "%.3f, %.3f; %.2f, %.2f" % tuple(v)  # noqa
@@ -304,7 +311,9 @@ def markdown(summ):
                    f"({_fmt(p.get('flight_time_s'), '{:.3f}')}) | {_fmt(a.get('miss_mm'))} | "
                    f"{_fmt(a.get('catch_speed'))} ({_fmt(p.get('catch_speed'))}) | "
                    f"{_fmt(a.get('energy_at_arm'), '{:.1f}')} -> {_fmt(a.get('energy_at_release'), '{:.1f}')} "
-                   f"({_fmt(p.get('e_pump'), '{:.1f}')}) | {_fmt(a.get('peak_torque'), '{:.1f}')}; "
+                   f"({_fmt(p.get('e_pump'), '{:.1f}')}) | {_fmt(a.get('catch_energy'), '{:.1f}')} "
+                   f"({_fmt(p.get('catch_energy'), '{:.1f}')}{'*' if p.get('catch_band') else ''}) | "
+                   f"{_fmt(a.get('peak_torque'), '{:.1f}')}; "
                    f"{_fmt(a.get('peak_torque_takeoff_flight'), '{:.1f}')} ({_fmt(p.get('peak_torque'), '{:.1f}')}) |")
     out += timing_markdown(rows)
     out += ["", "Per leap, what happened:", ""]
