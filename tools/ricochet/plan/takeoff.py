@@ -670,16 +670,7 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
     if table is None:
         from ricochet.plan import warmstart
         table = warmstart.load_for(robot, margins, k, b, degree, n_takeoff, n_flight)
-    band_seeds = list(table.band_starts(d, h)) if catch_band is not None and table and hasattr(
-        table, "band_starts") else []
-    skip_band = catch_band is not None and not band_search and band_out_of_reach(table, d, h)
-    if band_seeds and not skip_band:
-        # the table's banded plan nearest the band first: when it keeps the band, the search without it is not
-        # needed (over 128 chained leaps this took the median leap from 1,096 to 892 points of the constraints)
-        found, tried = _band_first(prob, catch_band, band_seeds, stage2)
-        band_seeds = [s_ for s_ in band_seeds if s_ is not tried]
-        search = "table" if found is not None else search
-    if found is None and table:
+    if table:
         if e_start is not None and hasattr(table, "pinned_starts"):
             found = _pinned_search(prob, table.pinned_starts(d, h, e_start, start_weight, prob.e_max), stage2)
         else:
@@ -690,8 +681,8 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
             raise InfeasibleCourse(f"no start of the table gives a robust plan at d = {d}, h = {h}")
         found, search = _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts,
                                      give_up_starts), "full"
-    if catch_band is not None and prob.catch_band is None and not skip_band:
-        seeds = band_seeds
+    if catch_band is not None and (band_search or not band_out_of_reach(table, d, h)):
+        seeds = list(table.band_starts(d, h)) if table and hasattr(table, "band_starts") else []
         if table and hasattr(table, "pinned_starts") and e_start is not None:
             seeds += [(n, x_) for _, _, n, x_ in table.pinned_starts(d, h, e_start, start_weight, prob.e_max)]
         elif table:
@@ -720,20 +711,6 @@ def band_out_of_reach(table, d, h):
     cell. The longest leaps arrive too fast for the band (none from 6.5 m on for the default robot), and keep_band
     took 1.7-3.1 s a leap to find that out again. False without a table or outside its grid: not known."""
     return bool(table) and hasattr(table, "band_starts") and table.covers(d, h) and not table.band_starts(d, h)
-
-
-def _band_first(prob, band, seeds, stage2):
-    """Stage 2 with the band's rows from the one of seeds (name, x: the warm-start table's banded plans) nearest
-    the band. Returns ((objective, name, x, True) with prob.catch_band set, or None with it cleared; the seed
-    tried)."""
-    prob.set_catch_band(band)
-    lo, hi = prob.bounds()
-    tried = min(seeds, key=lambda s_: _band_gap(prob, np.clip(prob.with_slack(s_[1]), lo, hi)))
-    xa = _robust_stage(prob, np.clip(prob.with_slack(tried[1]), lo, hi), tried[0], stage2)
-    if xa is not None:
-        return (prob.objective(xa), tried[0], xa, True), tried
-    prob.catch_band = None
-    return None, tried
 
 
 def keep_band(prob, found, band, stage2, seeds=(), search=None):
