@@ -170,3 +170,29 @@ def test_the_catch_band_is_asked_only_where_the_table_found_it(table):
     p = plan_takeoff(d, h, robot=R, e_start=20.0, catch_band=band, band_search=False)
     assert p.search == "table" and p.robust and p.catch_band == pytest.approx(list(band))
     assert catch.after_plan(R, p.to_json()).energy <= band[1] + 0.01
+
+
+def test_the_band_is_solved_first_only_where_the_search_would_start_outside_it(table):
+    # where the plan without the band starts (and ends) in it, that plan is the one given: the band changes nothing;
+    # where it starts outside, the band's stage 2 runs first and its plan keeps the band
+    from ricochet.plan.takeoff import _Problem, _outside_band
+    band = catch.band_before(R)
+    inside, outside = [], []
+    for d in (2.6, 3.1, 3.6, 4.1, 4.6, 5.1, 5.6):
+        for h in (-0.4, 0.0, 0.4):
+            prob = _Problem(R, d, h, 0.5, 0.0, 8, Margins())
+            prob.set_start(20.0, 0.5)
+            first = table.pinned_starts(d, h, 20.0, 0.5, prob.e_max)[0][3]
+            (outside if _outside_band(prob, band, first) else inside).append((d, h))
+    assert inside and outside
+    d, h = inside[0]
+    p = plan_takeoff(d, h, robot=R, e_start=20.0, catch_band=band, band_search=False)
+    q = plan_takeoff(d, h, robot=R, e_start=20.0)
+    assert (p.coeffs, p.e_pump) == (q.coeffs, q.e_pump) and p.catch_band == pytest.approx(list(band))
+    d, h = outside[0]
+    p = plan_takeoff(d, h, robot=R, e_start=20.0, catch_band=band, band_search=False)
+    q = plan_takeoff(d, h, robot=R, e_start=20.0)
+    assert p.catch_band == pytest.approx(list(band)) and p.robust and p.search == "table"
+    in_band = lambda cs: (cs.energy <= band[1] + 0.01 and cs.dtheta1 >= band[2] - 0.01   # noqa: E731
+                          and abs(cs.dtheta2) <= catch.CATCH_ARM_RATE + 0.01)
+    assert in_band(catch.after_plan(R, p.to_json())) and not in_band(catch.after_plan(R, q.to_json()))

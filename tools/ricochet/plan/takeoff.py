@@ -670,23 +670,31 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
     if table is None:
         from ricochet.plan import warmstart
         table = warmstart.load_for(robot, margins, k, b, degree, n_takeoff, n_flight)
-    if table:
-        if e_start is not None and hasattr(table, "pinned_starts"):
-            found = _pinned_search(prob, table.pinned_starts(d, h, e_start, start_weight, prob.e_max), stage2)
+    band = catch_band is not None and (band_search or not band_out_of_reach(table, d, h))
+    pinned = table.pinned_starts(d, h, e_start, start_weight, prob.e_max) if table and hasattr(
+        table, "pinned_starts") and e_start is not None else None
+    base = ([(n, x_) for _, _, n, x_ in pinned] if pinned is not None else list(table.starts(d, h))) if table else []
+    seeds = (list(table.band_starts(d, h)) if table and hasattr(table, "band_starts") else []) + base
+    if band and base and seeds and _outside_band(prob, catch_band, base[0][1]):
+        # the search without the band starts outside it, and its plan then ends outside it too (38 of the 38
+        # chained leaps keep_band had to move or could not move): the band's stage 2 first, from the start nearest
+        # it. Where the first start is inside, the plan without the band comes first and stays when it keeps the
+        # band (from the nearest banded start instead, the default course's leap 1 left no take-off on the way)
+        found, tried = _band_first(prob, catch_band, seeds, stage2)
+        seeds = [s_ for s_ in seeds if s_ is not tried]
+        search = "table" if found is not None else search
+    if found is None and table:
+        if pinned is not None:
+            found = _pinned_search(prob, pinned, stage2)
         else:
-            found = _warm_search(prob, table.starts(d, h), stage2)
+            found = _warm_search(prob, base, stage2)
         search = "table"
     if found is None:
         if not fallback:
             raise InfeasibleCourse(f"no start of the table gives a robust plan at d = {d}, h = {h}")
         found, search = _full_search(prob, stage2, n_starts, n_solutions, max_starts, enough_starts,
                                      give_up_starts), "full"
-    if catch_band is not None and (band_search or not band_out_of_reach(table, d, h)):
-        seeds = list(table.band_starts(d, h)) if table and hasattr(table, "band_starts") else []
-        if table and hasattr(table, "pinned_starts") and e_start is not None:
-            seeds += [(n, x_) for _, _, n, x_ in table.pinned_starts(d, h, e_start, start_weight, prob.e_max)]
-        elif table:
-            seeds += list(table.starts(d, h))
+    if band and prob.catch_band is None:
         found = keep_band(prob, found, catch_band, stage2, seeds, (lambda: _full_search(
             prob, stage2, n_starts, n_solutions, max_starts, enough_starts, give_up_starts)) if band_search else None)
     objective, strategy, x, robust = found
@@ -711,6 +719,28 @@ def band_out_of_reach(table, d, h):
     cell. The longest leaps arrive too fast for the band (none from 6.5 m on for the default robot), and keep_band
     took 1.7-3.1 s a leap to find that out again. False without a table or outside its grid: not known."""
     return bool(table) and hasattr(table, "band_starts") and table.covers(d, h) and not table.band_starts(d, h)
+
+
+def _outside_band(prob, band, x):
+    """Whether the catch of point x (a start of the table) is outside band."""
+    prob.set_catch_band(band)
+    lo, hi = prob.bounds()
+    out = _band_gap(prob, np.clip(prob.with_slack(x), lo, hi)) > 0.0
+    prob.catch_band = None
+    return out
+
+
+def _band_first(prob, band, seeds, stage2):
+    """Stage 2 with the band's rows from the one of seeds (name, x) nearest the band. Returns ((objective, name, x,
+    True) with prob.catch_band set, or None with it cleared; the seed tried)."""
+    prob.set_catch_band(band)
+    lo, hi = prob.bounds()
+    tried = min(seeds, key=lambda s_: _band_gap(prob, np.clip(prob.with_slack(s_[1]), lo, hi)))
+    xa = _robust_stage(prob, np.clip(prob.with_slack(tried[1]), lo, hi), tried[0], stage2)
+    if xa is not None:
+        return (prob.objective(xa), tried[0], xa, True), tried
+    prob.catch_band = None
+    return None, tried
 
 
 def keep_band(prob, found, band, stage2, seeds=(), search=None):
