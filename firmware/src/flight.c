@@ -351,7 +351,7 @@ void rc_flight_fit_sample(rc_flight_t *f, const rc_model_t *m, const rc_joint_t 
 }
 
 /* ---- the accelerometer: where the CoM is ----
- * In free flight the CoM falls with g, so the IMU's specific force is the second derivative of the sensor's offset
+ * In ballistic flight the CoM falls with g, so the IMU's specific force is the second derivative of the sensor's offset
  * from the CoM, r(t) = K(t) - u1 e1(t) - u2 e12(t) (e1, e12: the links' unit vectors; K = 0 with the sensor at
  * gripper 1, K = l1 e1 + l2 e12 with it at link 2's end). Rotated into the world with link a's angle and
  * integrated twice from a reference sample, D(t) = r(t) - r(0) - r'(0) t, so

@@ -39,7 +39,7 @@ typedef struct {
     float acc_a[2];           /* IMU accelerometer, mounted at gripper a: the specific force (acceleration less
                                * gravity, m/s^2) averaged over the period up to the sample, in link a's frame:
                                * [0] along link a (gripper a -> shoulder), [1] across it (CCW). Hanging still
-                               * from a: (-g cos phi_a, g sin phi_a). In free flight it sees only the rotation
+                               * from a: (-g cos phi_a, g sin phi_a). In ballistic flight it sees only the rotation
                                * about the CoM, so it shows where the CoM is (flight.c) */
     bool acc_ok;              /* the port has an accelerometer and this sample of it is good */
     bool grip_closed[2];      /* gripper a/b feedback: jaws closed */

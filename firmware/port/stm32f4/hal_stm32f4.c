@@ -11,7 +11,7 @@
 #define G_F ((float)RC_ROBOT_G)
 #define TAU_MAX_F ((float)RC_ROBOT_TAU_MAX)
 #define SPI_WAIT 2000u
-#define TX_QUEUE 32u  /* frames waiting for a free bxCAN mailbox */
+#define TX_QUEUE 32u  /* frames waiting for an empty bxCAN mailbox */
 
 typedef struct {
     float period;
@@ -91,7 +91,7 @@ static int16_t be16(const uint8_t *p)
 }
 
 /* Absolute angle of link a: the gyro integrated, pulled slowly towards the accelerometer's gravity direction
- * while the specific force is close to 1 g (at rest or slow swing; never in free flight, where it reads ~0). */
+ * while the specific force is close to 1 g (at rest or slow swing; never in ballistic flight, where it reads ~0). */
 static bool imu_update(void)
 {
     uint8_t raw[14];
@@ -187,7 +187,7 @@ static bool can_send_now(const rc_can_frame_t *f)
     return true;
 }
 
-/* Frames go out in order; those that find no free mailbox wait in the queue for the next tick. */
+/* Frames go out in order; those that find no empty mailbox wait in the queue for the next tick. */
 static void can_write(const rc_outputs_t *out)
 {
     for (unsigned i = 0; i < out->n_tx && i < RC_CAN_TX_MAX; i++) {
