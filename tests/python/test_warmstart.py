@@ -159,7 +159,8 @@ def test_the_catch_band_is_asked_only_where_the_table_found_it(table):
     cells = [(float(d), h) for d in np.arange(2.75, 8.0, 0.5) for h in (-0.4, 0.1, 0.4)]
     far = [c for c in cells if band_out_of_reach(table, *c)]
     near = [c for c in cells if not band_out_of_reach(table, *c)]
-    assert far and near and min(d for d, _ in far) > max(d for d, _ in near) - 3.0
+    # TABLE I: no banded plan from 6.5 m on, and only long leaps without one
+    assert near and all(d > 6.0 for d, _ in far) and all(band_out_of_reach(table, *c) for c in cells if c[0] > 6.5)
     assert all(not table.band_starts(*c) for c in far) and all(table.band_starts(*c) for c in near)
     assert not band_out_of_reach(table, 8.5, 0.0) and not band_out_of_reach(None, 7.5, 0.0)   # not known: tried
     d, h = far[len(far) // 2]

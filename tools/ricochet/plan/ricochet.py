@@ -280,7 +280,8 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
         prob.robust = False
         # stage 1 only meets the catch for stage 2 to start from: stage 2's stopping rule (the tight default took
         # 12 % more CPU over the chain of 40 leaps for the same 24 plans)
-        x1 = prob.solve(x0, maxeval=STAGE1_EVALS, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL, ctol=takeoff.STAGE2_CTOL)
+        x1 = prob.solve(x0, maxeval=STAGE1_EVALS, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL,
+                        ctol=takeoff.STAGE2_CTOL)
         ev, iv = prob.violation(x1)
         if ev <= 1e-6 and iv <= 1e-4:
             xa = takeoff._robust_stage(prob, x1, "ricochet", stage2)
@@ -293,10 +294,9 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
             raise InfeasibleCourse(f"no take-off on the way keeps the correction margins at d = {d}, h = {h}")
     if found is None:
         raise InfeasibleCourse(f"the seed gives no take-off on the way at d = {d}, h = {h}")
-    if catch_band is not None and not band_search and takeoff.band_out_of_reach(_table(robot, k, b, degree, n_takeoff,
-                                                                                          n_flight), d, h):
-        prob.catch_band = None   # as plan_takeoff: the table found no plan of this gap that keeps the band
-    elif catch_band is not None:
+    # as plan_takeoff: not asked where the table found no plan of this gap that keeps the band
+    if catch_band is not None and (band_search or not takeoff.band_out_of_reach(
+            _table(robot, k, b, degree, n_takeoff, n_flight), d, h)):
         found = takeoff.keep_band(prob, found, catch_band, stage2, search=(lambda: takeoff._full_search(
             prob, stage2, 3, 1, SEARCH_STARTS, SEARCH_STARTS, SEARCH_STARTS)) if band_search else None)
     objective, _, x, robust = found

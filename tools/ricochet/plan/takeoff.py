@@ -675,7 +675,7 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         table, "pinned_starts") and e_start is not None else None
     base = ([(n, x_) for _, _, n, x_ in pinned] if pinned is not None else list(table.starts(d, h))) if table else []
     seeds = (list(table.band_starts(d, h)) if table and hasattr(table, "band_starts") else []) + base
-    if band and base and seeds and _outside_band(prob, catch_band, base[0][1]):
+    if band and base and _outside_band(prob, catch_band, base[0][1]):
         # the search without the band starts outside it, and its plan then ends outside it too (38 of the 38
         # chained leaps keep_band had to move or could not move): the band's stage 2 first, from the start nearest
         # it. Where the first start is inside, the plan without the band comes first and stays when it keeps the
@@ -748,8 +748,8 @@ def keep_band(prob, found, band, stage2, seeds=(), search=None):
     it can be: as it is when its catch is in the band already; else stage 2 with the band's rows from the
     BAND_SEEDS nearest the band of it and seeds (name, x: other starts, e.g. the warm-start table's plans that keep
     the band and its plans at other pump energies); else search() with them (the multi-start search: 0.2-6 s a
-    leap). Returns found's shape; prob.catch_band is the band when the result keeps it, else None (the plan as found: a period
-    more on the next bar, or a landing)."""
+    leap). Returns found's shape; prob.catch_band is the band when the result keeps it, else None (the plan as
+    found: a period more on the next bar, or a landing)."""
     objective, strategy, x, robust = found
     prob.set_catch_band(band)
     if robust and max(prob.violation(x)) <= 1e-4:

@@ -17,7 +17,8 @@ PHASE_COLOURS = {"PUMP": "#fde9c4", "TAKEOFF": "#f9c58d", "FLIGHT": "#c9e4f6", "
 PLANNED_STATE = ("theta10", "theta20", "dtheta10", "dtheta20")
 TAKEOFF_FLIGHT = [sil.PHASES.index("TAKEOFF"), sil.PHASES.index("FLIGHT")]
 PUMP = sil.PHASES.index("PUMP")
-CATCH_SETTLE_S = 0.003   # s after the catch the energy is read on the new bar: past the impact's 1-2 ticks (test_catch_sil.py)
+# s after the catch the energy is read on the new bar: past the impact's 1-2 ticks (test_catch_sil.py)
+CATCH_SETTLE_S = 0.003
 
 
 def read_log(path):
