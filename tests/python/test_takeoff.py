@@ -210,3 +210,51 @@ def test_a_plan_the_container_cannot_hold_is_not_returned():
     lo, hi = container.field_range(r, "theta1f")
     assert lo <= p.theta1f <= hi
     assert container.decode(encode_container(p.fields(), plan_id=1, robot=r))["plan_id"] == 1
+
+
+def _stage2_problem():
+    """A leap from a given swing at a start of the warm-start table, with stage 2's rows and back-off (407 rows)."""
+    from ricochet.plan import takeoff, warmstart
+    prob = takeoff._Problem(R, 5.0, 0.0, 0.5, 0.0, 8, takeoff.Margins())
+    prob.set_start(20.0, takeoff.START_WEIGHT)
+    prob.robust, prob.backoff = True, 0.02
+    table = warmstart.read()
+    x0 = prob.with_slack(table[1].starts(5.0, 0.0)[0][1])
+    return prob, x0
+
+
+def _runs(prob, monkeypatch):
+    """The row counts of each SLSQP run of prob.solve."""
+    runs, inner = [], type(prob)._slsqp
+
+    def counted(self, x0, lo, hi, rows, *a):
+        runs.append(len(rows))
+        return inner(self, x0, lo, hi, rows, *a)
+    monkeypatch.setattr(type(prob), "_slsqp", counted)
+    return runs
+
+
+@pytest.mark.parametrize("screen", [1.0, 0.01])
+def test_slsqp_on_the_rows_near_active_still_meets_every_row(screen, monkeypatch):
+    # SLSQP gets the rows within SCREEN of active at its start; a row left out that the result brings within
+    # SCREEN_NEAR is added and SLSQP runs again from there. With a screen of 0.01 nearly every row is left out at
+    # first, so the result meets every row only through the re-runs
+    from ricochet.plan import takeoff
+    monkeypatch.setattr(takeoff, "SCREEN", screen)
+    prob, x0 = _stage2_problem()
+    runs = _runs(prob, monkeypatch)
+    total = len(prob.constraints(x0)[1])
+    x = prob.solve(x0, maxeval=200, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL, ctol=takeoff.STAGE2_CTOL)
+    assert runs[0] < total
+    if screen < 0.1:
+        assert len(runs) >= 2 and runs[-1] > runs[0]
+    xa = prob.accept(x)
+    assert xa is not None and max(prob.violation(xa)) <= 1e-4
+
+
+def test_without_the_screen_slsqp_runs_once_on_every_row(monkeypatch):
+    prob, x0 = _stage2_problem()
+    prob.screen = False
+    runs = _runs(prob, monkeypatch)
+    prob.solve(x0, maxeval=200)
+    assert runs == [len(prob.constraints(x0)[1])]

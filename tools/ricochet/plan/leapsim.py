@@ -152,23 +152,45 @@ class Release:
         return (self.th1, self.th2, self.dth1, self.dth2)
 
 
+def _c1_nodes(gl):
+    """The C1 profile's factors at the nodes s = (x + 1) / 2 of a Gauss-Legendre rule (nodes x, weights):
+    (s, 1 - cos(pi s), sin(pi s), (1 - s)^2, 1 - s, 1 - 3 s, weights), computed once per rule (the planner
+    evaluates them thousands of times a leap: profiles.evaluate's formulas, term for term)."""
+    key = gl[0].tobytes()
+    got = _C1_NODES.get(key)
+    if got is None:
+        s = 0.5 * (gl[0] + 1)
+        got = _C1_NODES[key] = (s, 1.0 - np.cos(math.pi * s), np.sin(math.pi * s), (1.0 - s) ** 2, 1.0 - s,
+                                1.0 - 3.0 * s, gl[1])
+    return got
+
+
+_C1_NODES = {}
+
+
 def flight_end_arrays(m, th1, th2, dth1, dth2, d, h, th2f, tf, gl=None):
     """Vectorised over leading axes: catch residuals (rx, ry) of gripper 2 minus bar B at tf for the C1 profile
     from release states (th1, th2, dth1, dth2), the theta1 reached at tf and H. gl: the Gauss-Legendre (nodes,
     weights) of the rotation integral (default 64 nodes)."""
     th1, th2, dth1, dth2, th2f, tf = (np.asarray(v, float) for v in (th1, th2, dth1, dth2, th2f, tf))
     P, Q, M = m.P, m.Q, m.M
-    xc0 = (P * np.sin(th1) + Q * np.sin(th1 + th2)) / M
-    yc0 = -(P * np.cos(th1) + Q * np.cos(th1 + th2)) / M
+    s1, s12 = np.sin(th1), np.sin(th1 + th2)
+    k1, k12 = np.cos(th1), np.cos(th1 + th2)
+    xc0 = (P * s1 + Q * s12) / M
+    yc0 = -(P * k1 + Q * k12) / M
     w12 = dth1 + dth2
-    vx = (P * np.cos(th1) * dth1 + Q * np.cos(th1 + th2) * w12) / M
-    vy = (P * np.sin(th1) * dth1 + Q * np.sin(th1 + th2) * w12) / M
+    vx = (P * k1 * dth1 + Q * k12 * w12) / M
+    vy = (P * s1 * dth1 + Q * s12 * w12) / M
     c0 = np.cos(th2)
     H = (m.k0 + 2 * m.kc * c0) * dth1 + (m.m22 + m.kc * c0) * dth2
-    gx, gw = gl if gl is not None else (_GL_X, _GL_W)
-    s = 0.5 * (gx + 1)
-    th2t, dth2t, _ = profiles.evaluate("c1", s, tf[..., None], th2[..., None], th2f[..., None], dth2[..., None])
-    rate, _, _ = m.flight_rates(H[..., None], th2t, dth2t, 0.0)
+    s, one_cos, sn, q2, q1, q3, gw = _c1_nodes(gl if gl is not None else (_GL_X, _GL_W))
+    # theta2(t), theta2'(t) of the C1 profile (profiles.evaluate) and theta1' = (H - M12 theta2') / M11 along it
+    a, w, tf_ = th2[..., None], dth2[..., None], tf[..., None]
+    amp = 0.5 * (th2f[..., None] - a)
+    th2t = a + amp * one_cos + w * tf_ * s * q2
+    dth2t = amp * math.pi * sn / tf_ + w * q1 * q3
+    c2 = np.cos(th2t)
+    rate = (H[..., None] - (m.m22 + m.kc * c2) * dth2t) / (m.k0 + 2 * m.kc * c2)
     th1f = th1 + 0.5 * tf * (rate @ gw)
     xc = xc0 + vx * tf
     yc = yc0 + vy * tf - 0.5 * m.g * tf ** 2
@@ -228,13 +250,19 @@ def constraint_terms(model, th1, phi, dphi, ddphi, cos=np.cos, sin=np.sin):
     """The coefficients of (1) on the constraint theta2 = phi(theta1): D theta1'' + C theta1'^2 + G = 0 with
     D = d11 + d12 phi', C = d12 phi'' - w3 sin(phi) phi' (2 + phi'), G = phi1. Returns (D, C, G, d12, sin phi).
     numpy arrays by default; pass math.cos / math.sin for one scalar state (the per-tick simulation)."""
+    return _constraint_terms(model, th1, phi, dphi, ddphi, cos, sin)[:5]
+
+
+def _constraint_terms(model, th1, phi, dphi, ddphi, cos=np.cos, sin=np.sin):
+    """constraint_terms and sin(theta1 + phi) (the torque's gravity term reuses it)."""
     c2, s2 = cos(phi), sin(phi)
+    s12 = sin(th1 + phi)
     d11 = model.w1 + model.w2 + 2 * model.w3 * c2
     d12 = model.w2 + model.w3 * c2
     D = d11 + d12 * dphi
     C = d12 * ddphi - model.w3 * s2 * dphi * (2 + dphi)
-    G = model.g * (model.w4 * sin(th1) + model.w5 * sin(th1 + phi))
-    return D, C, G, d12, s2
+    G = model.g * (model.w4 * sin(th1) + model.w5 * s12)
+    return D, C, G, d12, s2, s12
 
 
 def _cumulative_integral(f, h):
@@ -269,8 +297,7 @@ def takeoff_exact(model, th, phi, dphi, ddphi, w0=0.0):
     801 by the trapezoidal rule).
     Returns w, theta1'', the torque (2) and D along th.
     """
-    th2 = phi
-    D, C, G, d12, s2 = constraint_terms(model, th, phi, dphi, ddphi)
+    D, C, G, d12, s2, s12 = _constraint_terms(model, th, phi, dphi, ddphi)
     a = 2 * C / D
     bb = G / D
     hstep = th[..., 1] - th[..., 0]
@@ -281,7 +308,7 @@ def takeoff_exact(model, th, phi, dphi, ddphi, w0=0.0):
     ddth1 = -a * w - bb
     dd2 = ddphi * 2 * w + dphi * ddth1
     tau = (d12 * ddth1 + model.w2 * dd2 + model.w3 * s2 * 2 * np.maximum(w, 0) +
-           model.g * model.w5 * np.sin(th + th2))
+           model.g * model.w5 * s12)
     return w, ddth1, tau, D
 
 

@@ -49,6 +49,11 @@ STAGE2_FTOL = 1e-5
 # One: over 128 chained leaps of 24 courses the nearest kept the band in 43 of the 44 leaps three starts kept it in,
 # and the leaps that keep none took 1.1-2.5 s to try three
 BAND_SEEDS = 1
+# SLSQP's rows (_Problem.solve): those within SCREEN of active at the start (rows are scaled to O(1), <= 0 when
+# met); again with those a result brings within SCREEN_NEAR, at most SCREEN_ROUNDS runs in all
+SCREEN = 1.0
+SCREEN_NEAR = 0.05
+SCREEN_ROUNDS = 4
 # a pinned pump energy (plan_takeoff(e_pump=...)) keeps A within this of its value (rad; SLSQP fails on equal
 # bounds): e_pump within about 1e-5 J
 PIN_WIDTH = 1e-6
@@ -158,6 +163,11 @@ def bernstein(n, s):
     return B, dB, ddB
 
 
+# the steps of correction_size's forward differences in (release state, theta2f, tf): the point, then each stepped
+_CORR_EPS = np.array([1e-6, 1e-6, 1e-5, 1e-5, 1e-6, 1e-6])
+_CORR_STEPS = np.vstack([np.zeros(6), np.diag(_CORR_EPS)])
+
+
 class _Problem:
     """The optimisation problem for one course; x = (A, theta10, c_2..c_N, theta2f, tf, z)."""
 
@@ -197,6 +207,7 @@ class _Problem:
         self.backoff = 0.0
         self.ntau = 2 * (len(self.ic) + n_flight_check + 1)
         self.catch_band = None   # (e_lo, e_hi, w_min): set_catch_band
+        self.screen = True       # solve() on the rows near active (False: on every row, the table's generator)
         from ricochet.can import container
         self.th1f_range = container.field_range(robot, "theta1f")   # what the plan container can hold
 
@@ -336,40 +347,36 @@ class _Problem:
         """
         mg = self.mg
         base = np.stack([r1, r2, r3, r4, th2f, tf], axis=1)
-        eps = np.array([1e-6, 1e-6, 1e-5, 1e-5, 1e-6, 1e-6])
-        X = np.repeat(base[:, None, :], 7, axis=1)
-        X[:, 1:, :] += np.diag(eps)[None, :, :]
-        rx, ry, _, _ = leapsim.flight_end_arrays(self.m, *(X[..., j] for j in range(4)), self.d, self.h,
-                                                 X[..., 4], X[..., 5], gl=leapsim.GL_24)
-        R = np.stack([rx, ry], axis=-1)                       # (nb, 7, 2)
-        D = (R[:, 1:, :] - R[:, :1, :]) / eps[None, :, None]  # (nb, 6, 2): d(catch)/d(each variable)
-        Jr = np.transpose(D[:, :4, :], (0, 2, 1))             # (nb, 2, 4)
-        Jy = np.transpose(D[:, 4:, :], (0, 2, 1))             # (nb, 2, 2)
-        # release errors: along the swing (a later release by tick_dtheta1), the rates x (1 +- 1 %), the shoulder
-        # off by +-(0.01 rad, 0.2 rad/s)
+        X = base[:, None, :] + _CORR_STEPS                    # (nb, 7, 6): the point, then one variable stepped
+        rx, ry, _, _ = leapsim.flight_end_arrays(self.m, X[..., 0], X[..., 1], X[..., 2], X[..., 3], self.d,
+                                                 self.h, X[..., 4], X[..., 5], gl=leapsim.GL_24)
+        # d(catch)/d(each variable), (nb, 6) per catch residual: release (0..3), then theta2f, tf (4, 5)
+        Dx = (rx[:, 1:] - rx[:, :1]) / _CORR_EPS
+        Dy = (ry[:, 1:] - ry[:, :1]) / _CORR_EPS
+        # release errors (nb, 5, 4): along the swing (a later release by tick_dtheta1), the rates x (1 +- 1 %),
+        # the shoulder off by +-(0.01 rad, 0.2 rad/s)
         v = np.maximum(r3, 1e-3)
         z = np.zeros_like(v)
         along = np.stack([np.ones_like(v), dphi[:, -1], th1dd / v,
                           (ddphi[:, -1] * v * v + dphi[:, -1] * th1dd) / v], axis=1) * mg.tick_dtheta1
         rates = np.stack([z, z, 0.01 * r3, 0.01 * r4], axis=1)
         shoulder = np.stack([z, 0.01 + z, z, 0.2 + z], axis=1)
-        # J^-1 by its adjugate: a singular J (a fold of the catch equations) gives inf rows, read as violations
-        det = Jy[:, 0, 0] * Jy[:, 1, 1] - Jy[:, 0, 1] * Jy[:, 1, 0]
-        adj = np.stack([np.stack([Jy[:, 1, 1], -Jy[:, 0, 1]], -1), np.stack([-Jy[:, 1, 0], Jy[:, 0, 0]], -1)], 1)
-        Jinv = adj / det[:, None, None]
-        out, rel1, y1 = [], [], []
-        for p in (along, rates, -rates, shoulder, -shoulder):
-            dy = -np.einsum("bij,bjk,bk->bi", Jinv, Jr, p)
-            out.append((dy[:, 0] / mg.corr_theta2f) ** 2 + (dy[:, 1] / mg.corr_tf) ** 2)
-            rel1.append(base[:, :4] + p)
-            y1.append(base[:, 4:] + dy)
+        p = np.stack([along, rates, -rates, shoulder, -shoulder], axis=1)
+        # dy = -J^-1 R p with J = d(catch)/d(theta2f, tf) (2 x 2, inverted by its adjugate: a singular J, a fold
+        # of the catch equations, gives inf rows, read as violations) and R = d(catch)/d(release) (2 x 4)
+        Jr = np.transpose(np.stack([Dx[:, :4], Dy[:, :4]], axis=-1), (0, 2, 1))   # (as a view: einsum's order)
+        det = Dx[:, 4] * Dy[:, 5] - Dx[:, 5] * Dy[:, 4]
+        adj = np.stack([np.stack([Dy[:, 5], -Dx[:, 5]], -1), np.stack([-Dy[:, 4], Dx[:, 4]], -1)], 1)
+        dy = -np.einsum("bij,bjk,bpk->bpi", adj / det[:, None, None], Jr, p)
+        dy0, dy1 = dy[..., 0], dy[..., 1]
+        size = (dy0 / mg.corr_theta2f) ** 2 + (dy1 / mg.corr_tf) ** 2
         # ... and one Newton step of the correction from the plan must land near the bar (it does not when a
         # fold of the catch equations, where the catch disappears, is close)
-        rel1, y1 = np.stack(rel1, axis=1), np.stack(y1, axis=1)
-        ex, ey, _, _ = leapsim.flight_end_arrays(self.m, *(rel1[..., j] for j in range(4)), self.d, self.h,
-                                                 y1[..., 0], y1[..., 1], gl=leapsim.GL_24)
-        out.append((ex ** 2 + ey ** 2) / mg.corr_step_miss ** 2)
-        return np.concatenate([np.stack(out[:5], axis=1), out[5]], axis=1)
+        rel1 = base[:, None, :4] + p
+        ex, ey, _, _ = leapsim.flight_end_arrays(self.m, rel1[..., 0], rel1[..., 1], rel1[..., 2], rel1[..., 3],
+                                                 self.d, self.h, base[:, 4:5] + dy0, base[:, 5:6] + dy1,
+                                                 gl=leapsim.GL_24)
+        return np.concatenate([size, (ex ** 2 + ey ** 2) / mg.corr_step_miss ** 2], axis=1)
 
     def constraints(self, x):
         eq, ineq = self.constraints_batch(np.asarray(x, float)[None, :])
@@ -468,21 +475,41 @@ class _Problem:
         return xp if ev <= 1e-9 and iv <= tol and xp[-1] <= self.mg.torque + tol else None
 
     def solve(self, x0, maxeval=400, ftol=1e-7, xtol=1e-7, ctol=(1e-10, 1e-8)):
+        """SLSQP from x0 on the rows within SCREEN of active there (the catch's two always): where a row left out
+        comes within SCREEN_NEAR of active at the result, again from there with it, on what is left of maxeval
+        (at most SCREEN_ROUNDS times). SLSQP's own work grows with its rows, and most rows here are far from
+        active: the mirror of every limit row in use (+-tau, +-rate, +-theta2), the rates and angles well inside
+        theirs. Returns the last iterate; the callers judge it on every row (accept, violation)."""
         lo, hi = self.bounds()
         j = 2 + self.nc                       # theta2f keeps its start's sign, at least catch_bend from 0
         if x0[j] >= 0:
             lo[j] = self.mg.catch_bend
         else:
             hi[j] = -self.mg.catch_bend
-        x0 = np.clip(np.asarray(x0, float), lo, hi)
+        x = np.clip(np.asarray(x0, float), lo, hi)
+        ineq = self.constraints(x)[1]
+        if not self.screen:
+            return self._slsqp(x, lo, hi, np.arange(len(ineq)), maxeval, ftol, xtol, ctol)[0]
+        keep = np.zeros(len(ineq), bool)
+        for _ in range(SCREEN_ROUNDS):
+            keep |= ineq > -max(SCREEN, SCREEN_NEAR)
+            x, used = self._slsqp(x, lo, hi, np.flatnonzero(keep), maxeval, ftol, xtol, ctol)
+            maxeval -= used
+            ineq = self.constraints(x)[1]
+            if maxeval <= 0 or not np.any(~keep & (ineq > -SCREEN_NEAR)):
+                break
+        return x
+
+    def _slsqp(self, x0, lo, hi, rows, maxeval, ftol, xtol, ctol):
+        """One SLSQP run on the inequality rows given: (its last iterate, evaluations used)."""
         opt = nlopt.opt(nlopt.LD_SLSQP, self.nx)
         opt.set_lower_bounds(lo)
         opt.set_upper_bounds(hi)
-
-        last = [x0]
+        last, used = [x0], [0]
 
         def fobj(x, grad):
             last[0] = x.copy()
+            used[0] += 1
             f0 = self.objective(x)
             if grad.size:
                 # the objective is z + (weight) s, or z + 0.02 e(A) / e_top: only A needs a difference
@@ -505,23 +532,21 @@ class _Problem:
 
         def fin(result, x, grad):
             _, in0, _, Ji = self._jac(x)
-            result[:] = in0
+            result[:] = in0[rows]
             if grad.size:
-                grad[:] = Ji
+                grad[:] = Ji[rows]
 
-        neq = 2
-        nin = len(self.constraints(x0)[1])
         opt.set_min_objective(fobj)
-        opt.add_equality_mconstraint(feq, [ctol[0]] * neq)
-        opt.add_inequality_mconstraint(fin, [ctol[1]] * nin)
+        opt.add_equality_mconstraint(feq, [ctol[0]] * 2)
+        opt.add_inequality_mconstraint(fin, [ctol[1]] * len(rows))
         opt.set_xtol_rel(xtol)
         opt.set_ftol_abs(ftol)
-        opt.set_maxeval(maxeval)
+        opt.set_maxeval(max(int(maxeval), 1))
         try:
             x = opt.optimize(x0)
         except (nlopt.RoundoffLimited, nlopt.runtime_error, RuntimeError, ValueError):
             x = last[0]   # SLSQP stopped on round-off: its last iterate is judged by the caller's feasibility check
-        return np.asarray(x)
+        return np.asarray(x), used[0]
 
 
 # Seed families by the release posture they aim at: theta20 and the shoulder/link rate ratio theta2'/theta1'.
@@ -613,7 +638,7 @@ def _score(prob, x):
 def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_flight=64, margins=None,
                  n_starts=3, n_solutions=1, max_starts=10, enough_starts=4, give_up_starts=10, stage2_rounds=4,
                  stage2_backoff=0.02, verify=True, e_start=None, start_weight=START_WEIGHT, table=None,
-                 fallback=True, e_pump=None, catch_band=None, band_search=True):
+                 fallback=True, e_pump=None, catch_band=None, band_search=True, screen=True):
     """Plan one leap from bar A to bar B = (d, h): returns a TakeoffPlan or raises InfeasibleCourse.
 
     e_start: the swing energy (J above hanging at rest) the robot has when this leap's pump starts, e.g. the
@@ -623,7 +648,9 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
     table: the warm-start table (ricochet.plan.warmstart.Table) to start from; None loads the generated one when
     it fits this robot, these margins and the planner's sources; False always runs the full multi-start search.
     fallback=False: no full search when the table's starts give no robust plan (InfeasibleCourse instead; the
-    table's generator). Both ways are counted, not timed: the same input always gets the same plan."""
+    table's generator). Both ways are counted, not timed: the same input always gets the same plan.
+    screen=False: SLSQP on every row, not only those near active (_Problem.solve; the table's generator, offline,
+    where the rows screened out would cost only time)."""
     t_start = time.perf_counter()
     robot = robot or load()
     margins = margins or Margins()
@@ -653,6 +680,7 @@ def plan_takeoff(d, h, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64, n_fligh
         raise InfeasibleCourse(f"bar B is {gap:.2f} m away, within the robot's reach {reach:.2f} m: "
                                f"no flight is needed (or possible without hitting it)")
     prob = _Problem(robot, d, h, k, b, degree, margins)
+    prob.screen = bool(screen)
     if e_start is not None:
         prob.set_start(e_start, start_weight)
     if catch_band is not None:

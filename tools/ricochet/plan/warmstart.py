@@ -216,7 +216,8 @@ def _warm(d, h, robot, starts, e_pump=None, fallback=False):
     """plan_takeoff from the given starts (then the full search only with fallback): a robust plan or None."""
     from ricochet.plan.takeoff import InfeasibleCourse, plan_takeoff
     try:
-        p = plan_takeoff(d, h, robot=robot, table=Fixed(starts), fallback=fallback, e_pump=e_pump)
+        p = plan_takeoff(d, h, robot=robot, table=Fixed(starts), fallback=fallback, e_pump=e_pump,
+                         screen=False)
     except InfeasibleCourse:
         return None
     return p if p.robust else None
@@ -228,7 +229,7 @@ def _search(args):
     i, j = args
     robot = load()
     try:
-        p = plan_takeoff(GRID_D[i], GRID_H[j], robot=robot, table=False)
+        p = plan_takeoff(GRID_D[i], GRID_H[j], robot=robot, table=False, screen=False)
     except InfeasibleCourse:
         return None
     return _entry(p, robot, "search") if p.robust else None
@@ -274,7 +275,7 @@ def _banded(args):
     starts = [(e["strategy"], e["x"]) for e in plans if e is not None]
     try:
         p = plan_takeoff(GRID_D[i], GRID_H[j], robot=robot, table=Fixed(starts), fallback=True,
-                         catch_band=catch.band_before(robot))
+                         catch_band=catch.band_before(robot), screen=False)
     except InfeasibleCourse:
         return None
     return _entry(p, robot, "catch band") if p.robust and p.catch_band is not None else None
