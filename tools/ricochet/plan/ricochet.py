@@ -54,7 +54,9 @@ STAGE1_EVALS = 80        # SLSQP evaluations at most for stage 1 from the seed: 
 #                          (with and without the catch band) those that met the catch took 12-43, those that did not
 #                          up to 179 (a leap on the way that no seed reaches is the common case after a long catch)
 TABLE_SEEDS = 1          # the warm-start table's plans tried as seeds (without a seed plan): a second one found
-#                          none of 29 chained leaps the first missed, and cost up to 1.3 s
+#                          none of 29 chained leaps the first missed, and cost up to 1.3 s; with SLSQP on the rows
+#                          near active, three found 16 of course_chains' 90 leaps on the way against 14, at a
+#                          planning median of 0.171 s a leap against 0.124 s
 FALLBACK_BELOW = 2.0     # rad: the fallback's rest start is looked for this far below the catch angle
 
 
