@@ -2,6 +2,7 @@
 leaves starts its table at the catch, flies from that state in the reduced model, carries a fallback that flies from
 a back extreme, is flagged in its container, and refuses starts it cannot take off from with a reason."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -153,3 +154,14 @@ def test_the_takeoff_command_plans_on_the_way_after_a_plan(tmp_path):
     assert d["plan_id"] == 27 and d["flags"] == container.FLAG_C1 | container.FLAG_ON_THE_WAY
     bad = run("--d", "2.6", "--h", "0", "--after", str(tmp_path / "none.bin"))
     assert bad.returncode == 2 and "none.bin" in bad.stderr
+
+
+def test_the_default_course_takes_off_on_the_way_at_leap_2():
+    # the default course's leap 2 (4 m, +0.5 m) after leap 1's catch, planned as the traverse plans it: stage 1 on
+    # the rows near active ends where stage 2 finds no robust plan, stage 1 on every row (STAGE1_SCREENS) where it
+    # does. The demo's take-off on the way
+    from ricochet.cli.traverse import _chained
+    from ricochet.sim.sil import load_course
+    gaps = load_course(Path(__file__).resolve().parents[2] / "sil" / "courses" / "default.json").gaps()[:2]
+    plans = [p for _, p, _, _, _ in _chained(gaps)]
+    assert plans[1] is not None and plans[1]["start"] is not None and plans[1]["search"] == "ricochet"
