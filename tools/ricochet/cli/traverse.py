@@ -103,9 +103,9 @@ def _plan_one(job):
     band for the leap after it (ricochet.plan.catch.band_before), or None: kept where the plan can keep it from the
     warm-start table's banded plans, not asked where the table has none (takeoff.band_out_of_reach), never with
     the multi-start search (over 90 chained leaps of 16 courses: kept in 48 of 74, a median 0.11-0.13 s a leap,
-    1.5-1.8 times the median without the band; docs/control.md, 'The catch band'). On the way first, from e_start when there is none;
-    on the way without the multi-start search either (search=False: over 128 chained leaps it found 3 plans in 40
-    searches, for 28 s)."""
+    1.7-1.8 times the median without the band; docs/control.md, 'The catch band'). On the way first, from e_start
+    when there is none; on the way without the multi-start search either (search=False: over 128 chained leaps it
+    found 3 plans in 40 searches, for 28 s)."""
     i, d, h = job[:3]
     e_start, start, band = (tuple(job[3:]) + (None, None, None))[:3]
     from ricochet.can.container import ContainerError

@@ -53,8 +53,8 @@ REST_CLEAR = 0.05        # rad: the rest start lies at least this far below the 
 STAGE1_EVALS = 80        # SLSQP evaluations at most for stage 1 from the seed: over 128 chained leaps of 24 courses
 #                          (with and without the catch band) those that met the catch took 12-43, those that did not
 #                          up to 179 (a leap on the way that no seed reaches is the common case after a long catch)
-STAGE1_SCREENS = (True, False)   # stage 1 on the rows near active, then (its optimum gave no robust plan) on every
-#                          row: another local optimum of the same seed, for the price of a stage 1 and 2
+STAGE1_SCREENS = (True, False)   # stage 1 on the rows near active, then (its optimum gave no robust plan)
+#                          on every row: another local optimum of the same seed, for the price of a stage 1 and 2
 TABLE_SEEDS = 1          # the warm-start table's plans tried as seeds (without a seed plan): a second one found
 #                          none of 29 chained leaps the first missed, and cost up to 1.3 s; with SLSQP on the rows
 #                          near active, three found 16 of course_chains' 90 leaps on the way against 14, at a
@@ -282,12 +282,11 @@ def plan_ricochet(d, h, start, robot=None, k=0.5, b=0.0, degree=8, n_takeoff=64,
     for sd in seeds:
         x0 = np.clip(_seed_from(prob, sd), *prob.bounds())
         for screen in STAGE1_SCREENS:
-            prob.robust, prob.screen = False, screen
+            prob.robust = False
             # stage 1 only meets the catch for stage 2 to start from: stage 2's stopping rule (the tight default
             # took 12 % more CPU over the chain of 40 leaps for the same 24 plans)
             x1 = prob.solve(x0, maxeval=STAGE1_EVALS, ftol=takeoff.STAGE2_FTOL, xtol=takeoff.STAGE2_FTOL,
-                            ctol=takeoff.STAGE2_CTOL)
-            prob.screen = True
+                            ctol=takeoff.STAGE2_CTOL, screen=screen)
             ev, iv = prob.violation(x1)
             if not (ev <= 1e-6 and iv <= 1e-4):
                 break   # no catch from this seed: the other path to it is not tried either

@@ -474,12 +474,13 @@ class _Problem:
         ev, iv = self.violation(xp)
         return xp if ev <= 1e-9 and iv <= tol and xp[-1] <= self.mg.torque + tol else None
 
-    def solve(self, x0, maxeval=400, ftol=1e-7, xtol=1e-7, ctol=(1e-10, 1e-8)):
+    def solve(self, x0, maxeval=400, ftol=1e-7, xtol=1e-7, ctol=(1e-10, 1e-8), screen=None):
         """SLSQP from x0 on the rows within SCREEN of active there (the catch's two always): where a row left out
         comes within SCREEN_NEAR of active at the result, again from there with it, on what is left of maxeval
         (at most SCREEN_ROUNDS times). SLSQP's own work grows with its rows, and most rows here are far from
         active: the mirror of every limit row in use (+-tau, +-rate, +-theta2), the rates and angles well inside
-        theirs. Returns the last iterate; the callers judge it on every row (accept, violation)."""
+        theirs. screen: False for every row in one run (None: self.screen). Returns the last iterate; the callers
+        judge it on every row (accept, violation)."""
         lo, hi = self.bounds()
         j = 2 + self.nc                       # theta2f keeps its start's sign, at least catch_bend from 0
         if x0[j] >= 0:
@@ -488,7 +489,7 @@ class _Problem:
             hi[j] = -self.mg.catch_bend
         x = np.clip(np.asarray(x0, float), lo, hi)
         ineq = self.constraints(x)[1]
-        if not self.screen:
+        if not (self.screen if screen is None else screen):
             return self._slsqp(x, lo, hi, np.arange(len(ineq)), maxeval, ftol, xtol, ctol)[0]
         keep = np.zeros(len(ineq), bool)
         for _ in range(SCREEN_ROUNDS):
