@@ -51,11 +51,18 @@
                               * instructions, a take-off tick up to 6,750 without them) */
 #define RICO_BELOW 0.3f      /* rad: the pass reaches this far below the angle it starts at */
 #define RICO_ENTER_BEFORE 0.6f /* rad: entered at least this far before theta10 */
-#define RICO_FULL 0.5f       /* rad before theta10: the steering's full authority ends here */
-#define RICO_END 0.25f        /* ... and its last at this, where the error is checked */
+#define RICO_FULL 0.75f      /* rad before theta10: the steering's shape is full up to here (a ramp over 0.25 rad
+                              * at 6 rad/s asked the shoulder for 40 N m) */
+#define RICO_END 0.25f       /* ... and none from here, where the error is checked and the bend has joined the table */
 #define RICO_GO_ERR 0.06f    /* a release z further off than this at RICO_END: not flown */
-#define RICO_RELEASE_TOL 0.03f /* ... and at theta10 a theta1' this far (relative) off the plan's is not released */
-#define RICO_GAIN 4.0f       /* rad per unit of relative z error */
+#define RICO_RELEASE_SLOW 0.015f /* ... and at theta10 a theta1' this far (relative) below the plan's is not released
+                                 * (of 100 realistic plants the default course's leap 2 missed at -1.3 to -2.8 %, and
+                                 * was caught up to +2.7 %) */
+#define RICO_RELEASE_FAST 0.03f  /* ... nor this far above it */
+#define RICO_GAIN 1.0f       /* of the amplitude that takes the error out by the model's sensitivity */
+#define RICO_SENS_MIN 0.1f   /* relative z per rad: less, no steering; the regularisation near it (the shape moves
+                              * the default course's leap 2 by 0.02-0.3 of z per rad: at 0.5 it steered a tenth) */
+#define RICO_SHAPE_AMP 0.05f /* rad: the shape's amplitude in the pass that measures its effect */
 #define RICO_AMAX 0.25f      /* rad: the steering's largest offset */
 #define RICO_W 30.0f         /* rad/s: its second-order filter's bandwidth (critically damped) */
 
@@ -508,32 +515,57 @@ static float takeoff_torque(rc_behaviour_t *b)
     rc_table_eval(&b->to_tab, b->js.th1, &r.phi, &r.dphi, &r.ddphi);
     r.off = blend_offset(b, &r.doff, &r.ddoff);
     if (b->rico) {
-        r.off += b->rico_off;
-        r.doff += b->rico_doff;
-        r.ddoff += b->rico_ddoff;
+        /* the table bent onto from the catch's posture, and the steering's amp w(theta1), amp moving in time */
+        float y, dy, ddy, w, dw, ddw;
+        rc_bend_eval(&b->rico_bend, b->js.th1, &y, &dy, &ddy);
+        rc_offset_shape(b->js.th1, b->to_start.sh_full, b->to_start.sh_end, &w, &dw, &ddw);   /* (the pass's) */
+        r.phi += y + b->rico_amp * w;
+        r.dphi += dy + b->rico_amp * dw;
+        r.ddphi += ddy + b->rico_amp * ddw;
+        r.doff += b->rico_damp * w;
+        r.ddoff += b->rico_ddamp * w + 2.0f * b->rico_damp * dw * b->js.dth1;
     }
     return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0) + friction_comp(b);
 }
 
+/* theta1' of a swing with angular momentum p1 about the bar at theta1 put on the constraint (phi, phi'):
+ * p1 / (d11 + d12 phi'), the arm's own inertia at phi. */
+static float rate_on(const rc_dyn_t *d, float p1, float phi, float dphi)
+{
+    float d11, d12, d22;
+    rc_dyn_mass(d, phi, &d11, &d12, &d22);
+    const float a = d11 + d12 * dphi;
+    return a > 0.0f ? p1 / a : 0.0f;
+}
+
 /* The release a swing heads for along the take-off table from this state: its z = theta1'^2 / 2 through the pass
- * (rc_to_start_release_z), relative to the plan's, less 1; *lever: the offset's lever on it, cos(theta1 + theta2)
- * (the gravity torque's share of the offset is g W5 cos(theta1 + theta2) times it: it goes through zero with the
- * arm horizontal, smoothly; its sign alone flipped the command there, 0.3 rad in a tick, and the filter's second
- * derivative asked the shoulder for 40 N m). theta1' is the link's own: the arm off the
- * table by the blend or the steering comes back to it through the tracking, not at once (the rate it would have
- * with the arm put on the table at once, p1 / (d11 + d12 phi'), read 2 % where the swing released 10 % short
- * in z, and made the steering's own offset look like an error to steer). False where the pass does not reach or
- * the swing is not heading for the release. */
-static bool rico_error(const rc_behaviour_t *b, float *err, float *lever)
+ * (rc_to_start_release_z), relative to the plan's, less 1; *sens: what amplitude 1 of the steering's shape from
+ * here on does to that (relative z per rad), by the pass along the table with the shape on it. The swing's state
+ * is its angular momentum about the bar, p1, put on each table: the shoulder's torque moves theta1' and theta2'
+ * against each other but not p1, so the steering's own arm motion (20 ms of it took theta1' 10 % down and the
+ * release read 45 % short) is not read as an error. The model's sensitivity, not a rule of thumb: the gravity
+ * torque's lever alone (g W5 cos(theta1 + theta2)) has the wrong sign over most of the default course's leap 2
+ * (it steered a realistic plant's 2 % to 46 %). False where the pass does not reach or the swing is not heading
+ * for the release. */
+static bool rico_error(const rc_behaviour_t *b, float *err, float *sens)
 {
     const rc_dyn_t *d = &b->model[b->holding].hang;
-    float zr, s12, c12;
-    if (!(b->js.dth1 > 0.0f)
-        || !rc_to_start_release_z(&b->to_start, b->js.th1, 0.5f * b->js.dth1 * b->js.dth1, &zr))
+    float d11, d12, d22, phi, dphi, ddphi, w, dw, ddw, z0, z1;
+    rc_dyn_mass(d, b->js.th2, &d11, &d12, &d22);
+    const float p1 = d11 * b->js.dth1 + d12 * b->js.dth2;
+    float y, dy, ddy;
+    rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
+    rc_bend_eval(&b->to_start.bend, b->js.th1, &y, &dy, &ddy);
+    phi += y;
+    dphi += dy;
+    rc_offset_shape(b->js.th1, b->to_start.sh_full, b->to_start.sh_end, &w, &dw, &ddw);
+    const float amp = b->to_start.sh_amp;
+    const float r0 = rate_on(d, p1, phi, dphi), r1 = rate_on(d, p1, phi + amp * w, dphi + amp * dw);
+    if (!(r0 > 0.0f && r1 > 0.0f) || !rc_to_start_release_z(&b->to_start, b->js.th1, 0.5f * r0 * r0, &z0)
+        || !rc_to_start_release_z_shaped(&b->to_start, b->js.th1, 0.5f * r1 * r1, &z1))
         return false;
-    *err = zr / b->to_start.z_rel - 1.0f;
-    rc_sincosf(b->js.th1 + b->js.th2, &s12, &c12);
-    *lever = d->W5 >= 0.0f ? c12 : -c12;
+    *err = z0 / b->to_start.z_rel - 1.0f;
+    *sens = (z1 - z0) / (amp * b->to_start.z_rel);
     return true;
 }
 
@@ -548,32 +580,34 @@ static bool rico_may_enter(rc_behaviour_t *b)
     b->rico = true;
     b->rico_open = false;   /* one try per catch */
     b->rico_checked = false;
-    b->rico_off = b->rico_doff = b->rico_ddoff = 0.0f;
-    b->rico_err = 0.0f;
+    b->rico_amp = b->rico_damp = b->rico_ddamp = b->rico_cmd = 0.0f;
+    b->rico_err = b->rico_sens = 0.0f;
     return true;
 }
 
-/* Each tick of such a take-off: the offset that steers its release to the plan's, full until RICO_FULL before
- * theta10, none from RICO_END; there, a release still RICO_GO_ERR off is not flown (false). */
+/* Each tick of such a take-off: the offset that steers its release to the plan's, RICO_GAIN of the amplitude the
+ * sensitivity says would take the error out, on the shape (full until RICO_FULL before theta10, none from
+ * RICO_END); there, a release still RICO_GO_ERR off is not flown (false). */
 static bool rico_steer(rc_behaviour_t *b)
 {
-    float err = 0.0f, lever = 1.0f;
-    const bool known = rico_error(b, &err, &lever);
+    float err = 0.0f, sens = 0.0f;
+    const bool known = rico_error(b, &err, &sens);
     const float to_go = b->leap.theta10 - b->js.th1;
-    if (known)
+    if (known) {
         b->rico_err = err;
-    float cmd = 0.0f;
+        b->rico_sens = sens;
+    }
     if (to_go > RICO_END && known) {
-        float wgt = (to_go - RICO_END) / (RICO_FULL - RICO_END);
-        wgt = wgt > 1.0f ? 1.0f : wgt;
-        cmd = RICO_GAIN * err * lever;
-        cmd = cmd > RICO_AMAX ? RICO_AMAX : (cmd < -RICO_AMAX ? -RICO_AMAX : cmd);
-        cmd *= wgt;
+        /* the amplitude that takes the error out, none where the shape has little effect (its sensitivity goes
+         * through zero on the way), regularised near that */
+        const float cmd = fabsf(sens) < RICO_SENS_MIN ? 0.0f
+                        : -RICO_GAIN * err * sens / (sens * sens + RICO_SENS_MIN * RICO_SENS_MIN);
+        b->rico_cmd = cmd > RICO_AMAX ? RICO_AMAX : (cmd < -RICO_AMAX ? -RICO_AMAX : cmd);
     }
     const float dt = b->period;
-    b->rico_ddoff = RICO_W * RICO_W * (cmd - b->rico_off) - 2.0f * RICO_W * b->rico_doff;
-    b->rico_doff += dt * b->rico_ddoff;
-    b->rico_off += dt * b->rico_doff;
+    b->rico_ddamp = RICO_W * RICO_W * (b->rico_cmd - b->rico_amp) - 2.0f * RICO_W * b->rico_damp;
+    b->rico_damp += dt * b->rico_ddamp;
+    b->rico_amp += dt * b->rico_damp;
     if (to_go <= RICO_END && !b->rico_checked) {
         b->rico_checked = true;
         if (!known || fabsf(b->rico_err) > RICO_GO_ERR)
@@ -746,6 +780,10 @@ static void start_energy_tick(rc_behaviour_t *b)
         const float n = (float)(b->rico ? TO_START_N / 2u : TO_START_N) * (b->leap.theta10 - lo) / span;
         rc_to_start_begin(&b->to_start, d, &b->to_tab, b->leap.theta10, b->leap.dtheta10, lo,
                           n < (float)(RC_TO_START_REC - 1u) ? (unsigned)n : RC_TO_START_REC - 1u);
+        if (b->rico) {
+            rc_to_start_bend(&b->to_start, &b->rico_bend);
+            rc_to_start_shape(&b->to_start, RICO_SHAPE_AMP, b->leap.theta10 - RICO_FULL, b->leap.theta10 - RICO_END);
+        }
         return;
     }
     const rc_to_start_state_t st =
@@ -970,9 +1008,17 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
             }
             start_leap(b, plan, b->checked_barrier);
             if (rico_may_enter(b)) {   /* the take-off on the way: from this tick */
+                /* the arm joins the table along the swing, not in time: on the bend by RICO_END, which the
+                 * pass's prediction runs along (a time blend of 0.1 s still had the arm 0.05 rad off at the
+                 * release, 0.2 s later, and the release 2 % slower than the pass said) */
                 float phi, dphi, ddphi;
                 rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
-                start_blend(b, phi, dphi, BLEND_TB);
+                b->rico_bend.on = true;
+                b->rico_bend.th0 = b->js.th1;
+                b->rico_bend.y0 = b->js.th2 - phi;
+                b->rico_bend.m0 = (b->js.dth2 - dphi * b->js.dth1) / b->js.dth1;   /* (theta1' > 0 here) */
+                b->rico_bend.th1 = b->leap.theta10 - RICO_END;
+                b->blend_on = false;
                 b->acc_hang.on = false;
                 enter(b, RC_PHASE_TAKEOFF);
                 tau = takeoff_torque(b);
@@ -1020,7 +1066,8 @@ unsigned rc_phase_step(rc_behaviour_t *b, const rc_plan_t *plan, const rc_inputs
         if (b->rico && (b->to_start_due || b->to_start.state == RC_TO_START_RUNNING))
             start_energy_tick(b);   /* the pass the steering reads */
         if (b->js.dth1 > 0.0f && b->js.th1 + 0.5f * b->js.dth1 * b->period >= b->leap.theta10) {
-            if (b->rico && fabsf(b->js.dth1 / b->leap.dtheta10 - 1.0f) > RICO_RELEASE_TOL) {
+            if (b->rico && (b->js.dth1 / b->leap.dtheta10 - 1.0f < -RICO_RELEASE_SLOW
+                            || b->js.dth1 / b->leap.dtheta10 - 1.0f > RICO_RELEASE_FAST)) {
                 /* the whip after the steering's end went off the plan (a realistic robot's tracking at the
                  * limit): not released, flown from a back extreme */
                 rico_fall_back(b);

@@ -10,7 +10,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 
-from ricochet.sim import sil  # noqa: E402
+from ricochet.sim import campaign, sil  # noqa: E402
 
 STAIRS = [(0.0, 0.0), (2.5, 0.5), (5.0, 1.0), (7.5, 1.5), (10.0, 2.0)]   # four short leaps up, 2.5 m each
 
@@ -53,12 +53,19 @@ def _start_energy(tmp_path, leap):
 
 
 def test_a_take_off_on_the_way_that_heads_off_is_flown_from_a_back_extreme_on_its_own_table(sil_bin, tmp_path):
-    # three 3 m leaps on the level: leap 3 is planned on the way from leap 2's catch, queued in time (5x real time),
-    # entered, and its release heads off in z at the end of the steering, so the firmware flies the same plan from a
-    # back extreme instead (phase.c rico_fall_back): its table goes on below the catch back to the pump constraint,
-    # the start pass finds its rest start there, and the leap is caught with no word from the host. Without the catch
-    # band: the plans with it (kept in the band) take off on the way to the end on this course
-    p, s = traverse(tmp_path, [(0.0, 0.0), (3.0, 0.0), (6.0, 0.0), (9.0, 0.0)], "--realtime", "5", "--no-catch-band")
+    # three 3 m leaps on the level, flown by a robot whose bar bearing has friction the parameter file does not
+    # know (0.02 N m s, seven times the realistic profile's most): leap 3 is planned on the way from the catch the
+    # belief predicts, queued in time (5x real time), entered, and the swing that catch really leaves heads for a
+    # release further off than the steering can take out, so the firmware flies the same plan from a back extreme
+    # instead (phase.c rico_fall_back): its table goes on below the catch back to the pump constraint, the start
+    # pass finds its rest start there for the robot it identified, and the leap is caught with no word from the
+    # host. (On the parameter file's robot, and with 0.015-0.03 N m s, leap 2 is flown on the way; with the belief's
+    # friction leap 3 is too.) Without the catch band: the plans with it take off on the way to the end here
+    plant = {k: v for k, v in campaign.belief().items() if not k.startswith("_")}
+    plant["bar_viscous"] = 0.02
+    (tmp_path / "plant.json").write_text(json.dumps(dict(plant, version=1)))
+    p, s = traverse(tmp_path, [(0.0, 0.0), (3.0, 0.0), (6.0, 0.0), (9.0, 0.0)], "--realtime", "5", "--no-catch-band",
+                    "--plant", str(tmp_path / "plant.json"))
     assert p.returncode == 0 and s["all_caught"], p.stdout + p.stderr
     ev = [e[1] for e in s["events"]]
     assert s["leaps"][2]["planned"]["strategy"] == "ricochet"   # the plan flown is the one made on the way

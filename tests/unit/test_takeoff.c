@@ -46,10 +46,23 @@ static rc_to_start_state_t run(const rc_model_t *m, const rc_table_t *tab, unsig
 
 /* theta1' at theta10 from rest at th_s on theta2 = phi(theta1): RK4 in time (0.1 ms), double, the crossing
  * located by a linear step fraction. The constrained row 1 written from the model's A, B, C, W4, W5. */
+static const rc_bend_t *g_bend;          /* the table's bend and offset shape the RK4 runs along (none: NULL, 0) */
+static float g_amp, g_full, g_end;
+
 static double accel(const rc_model_t *m, const rc_table_t *tab, double th, double w)
 {
     float phi, dphi, ddphi;
     rc_table_eval(tab, (float)th, &phi, &dphi, &ddphi);
+    if (g_bend) {
+        float y, dy, ddy;
+        rc_bend_eval(g_bend, (float)th, &y, &dy, &ddy);
+        phi += y, dphi += dy, ddphi += ddy;
+    }
+    if (g_amp != 0.0f) {
+        float y, dy, ddy;
+        rc_offset_shape((float)th, g_full, g_end, &y, &dy, &ddy);
+        phi += g_amp * y, dphi += g_amp * dy, ddphi += g_amp * ddy;
+    }
     const rc_dyn_t *d = &m->hang;
     const double A = d->A, B = d->B, C = d->C, W4 = d->W4, W5 = d->W5, g = d->g;
     const double p = phi, dp = dphi, ddp = ddphi;
@@ -60,11 +73,10 @@ static double accel(const rc_model_t *m, const rc_table_t *tab, double th, doubl
     return -(b * w * w + c) / a;
 }
 
-/* theta1' at th_q (theta10 for the release rate, or any point on the way) from rest at th_s, by that RK4;
- * -1 if it stalls first. */
-static double rate_at(const rc_model_t *m, const rc_table_t *tab, double th_s, double th_q)
+/* theta1' at th_q from theta1' = w0 at th_s, by that RK4; -1 if it stalls first. */
+static double rate_from(const rc_model_t *m, const rc_table_t *tab, double th_s, double w0, double th_q)
 {
-    double th = th_s, w = 0.0;
+    double th = th_s, w = w0;
     const double h = 1e-4;
     for (int k = 0; k < 200000; k++) {
         const double k1t = w, k1w = accel(m, tab, th, w);
@@ -81,6 +93,12 @@ static double rate_at(const rc_model_t *m, const rc_table_t *tab, double th_s, d
         w = w_n;
     }
     return -1.0;
+}
+
+/* theta1' at th_q (theta10 for the release rate, or any point on the way) from rest at th_s. */
+static double rate_at(const rc_model_t *m, const rc_table_t *tab, double th_s, double th_q)
+{
+    return rate_from(m, tab, th_s, 0.0, th_q);
 }
 
 static double release_rate(const rc_model_t *m, const rc_table_t *tab, double th_s, double th10)
@@ -188,6 +206,52 @@ static void test_release_z_from_any_point_on_the_way(void **state)
     }
 }
 
+/* The take-off on the way's passes (rc_to_start_bend, rc_to_start_shape): along the table bent from an arm off it
+ * (0.05 rad, its slope -0.1 per rad, joining by theta10 - 0.25), and along that with the steering's shape on it
+ * (0.05 rad, full to theta10 - 0.75, none from theta10 - 0.25), the release z from a moving swing matches the RK4
+ * along the same bent (and shaped) table within 0.1 % (the shape's ends on the pass's nodes: inside a step they put
+ * it 0.5 % off); and the shape moves it measurably (the difference the
+ * steering reads as its sensitivity). */
+static void test_bent_and_shaped_passes_match_a_forward_integration(void **state)
+{
+    (void)state;
+    rc_model_t m;
+    rc_model_init(&m, false);
+    for (unsigned i = 0; i < N_PLANS; i++) {
+        const rc_table_t tab = to_table(i);
+        const double th10 = PLANS[i].theta10;
+        rc_to_start_t s0;
+        unsigned calls;
+        assert_int_equal(pass(&m, &tab, i, PLANS[i].theta1_to - 0.5f, &s0, &calls), RC_TO_START_FOUND);
+        const double q = (double)s0.th_start + 0.3 * (th10 - (double)s0.th_start);
+        const double w = rate_at(&m, &tab, s0.th_start, q);
+        assert_true(w > 0.0);
+        const rc_bend_t bd = {true, (float)q, 0.05f, -0.1f, (float)(th10 - 0.25)};
+        rc_to_start_t s;
+        rc_to_start_begin(&s, &m.hang, &tab, PLANS[i].theta10, PLANS[i].dtheta10, (float)q - 0.3f, STEPS);
+        rc_to_start_bend(&s, &bd);
+        rc_to_start_shape(&s, 0.05f, (float)(th10 - 0.75), (float)(th10 - 0.25));
+        while (s.state == RC_TO_START_RUNNING)
+            rc_to_start_step(&s, &m.hang, &tab, 4u);
+        assert_true(s.n_rec2 == s.n_rec && s.n_rec > 2u);
+        float zb, zs;
+        assert_true(rc_to_start_release_z(&s, (float)q, (float)(0.5 * w * w), &zb));
+        assert_true(rc_to_start_release_z_shaped(&s, (float)q, (float)(0.5 * w * w), &zs));
+        g_bend = &bd;
+        const double wb = rate_from(&m, &tab, q, w, th10);
+        g_amp = 0.05f, g_full = s.sh_full, g_end = s.sh_end;   /* (on the pass's nodes) */
+        const double ws = rate_from(&m, &tab, q, w, th10);
+        g_bend = NULL, g_amp = 0.0f;
+        const double eb = (double)zb / (0.5 * wb * wb) - 1.0, es = (double)zs / (0.5 * ws * ws) - 1.0;
+        printf("plan %u: bent release z %+.4f %%, shaped %+.4f %% off the RK4's; the shape moves it %+.2f %%\n", i,
+               100.0 * eb, 100.0 * es, 100.0 * (ws * ws / (wb * wb) - 1.0));
+        assert_true(fabs(eb) < 1e-3 && fabs(es) < 1e-3);
+        assert_true(fabs(ws * ws / (wb * wb) - 1.0) > 3e-3);
+        float z;   /* no shape: no shaped answer */
+        assert_false(rc_to_start_release_z_shaped(&s0, (float)q, 1.0f, &z));
+    }
+}
+
 /* A release rate the swing cannot reach from within the range: FAILED (the caller keeps the plan's energy),
  * with the range spent; a pass with no range fails at once. */
 static void test_unreachable_rate_fails(void **state)
@@ -215,6 +279,7 @@ int main(void)
         cmocka_unit_test(test_belief_starts_where_the_plan_does),
         cmocka_unit_test(test_off_robot_releases_at_the_plan_rate),
         cmocka_unit_test(test_release_z_from_any_point_on_the_way),
+        cmocka_unit_test(test_bent_and_shaped_passes_match_a_forward_integration),
         cmocka_unit_test(test_unreachable_rate_fails),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -29,6 +29,15 @@ void rc_table_eval(const rc_table_t *t, float x, float *y, float *dy, float *ddy
  * The pass steps are a whole fraction of the table's segments, from its end, and each step's integrand is taken at
  * its midpoint: phi'' jumps at the table's nodes (by 15 /rad^2 at the catch angle of a take-off on the way), and
  * a trapezoid step across or onto a jump put that start 1 J low, where the midpoints are within 0.01 J. */
+/* A bend of the take-off table, phi + y(theta1), that brings an arm off the table onto it along the swing: from
+ * y0 with slope m0 (per rad of theta1) at th0 to 0 with slope 0 at th1 (> th0), a cubic; y0 + m0 (theta1 - th0)
+ * below th0, 0 from th1. In theta1, not in time, so that the pass sees the constraint the arm is flown on. */
+typedef struct {
+    bool on;
+    float th0, y0, m0, th1;
+} rc_bend_t;
+void rc_bend_eval(const rc_bend_t *bd, float th, float *y, float *dy, float *ddy);
+
 typedef enum { RC_TO_START_IDLE, RC_TO_START_RUNNING, RC_TO_START_FOUND, RC_TO_START_FAILED } rc_to_start_state_t;
 #define RC_TO_START_REC 321u  /* samples of the pass kept (its n + 1 at most): the release from any state on it */
 typedef struct {
@@ -41,6 +50,13 @@ typedef struct {
     unsigned n_rec;           /* R, I kept at th10 - k h for k < n_rec */
     float rec_R[RC_TO_START_REC], rec_I[RC_TO_START_REC];
     rc_to_start_state_t state;
+    /* the same pass along the table with an offset shape on it (rc_to_start_shape; amp 0: none): the release's
+     * sensitivity to that offset, by their difference */
+    rc_bend_t bend;           /* both passes run along the table with this bend on it (rc_to_start_bend) */
+    float sh_amp, sh_full, sh_end;
+    float R2, I2;
+    unsigned n_rec2;          /* R2, I2 kept for k < n_rec2 (it stops where the shifted inertia is not regular) */
+    float rec_R2[RC_TO_START_REC], rec_I2[RC_TO_START_REC];
 } rc_to_start_t;
 /* A pass from the release (theta10, dtheta10 > 0; the table's end) down to th_lo in at most n steps, on the
  * hanging dynamics d along the take-off table (one evaluation here, the steps in rc_to_start_step with the same d
@@ -53,6 +69,17 @@ rc_to_start_state_t rc_to_start_step(rc_to_start_t *s, const rc_dyn_t *d, const 
 /* The release z = theta10'^2 / 2 that a swing at th with z = theta1'^2 / 2 reaches along the table,
  * z e^-R(th) + I(th) (R, I interpolated between the pass's samples); false where the pass has not been. */
 bool rc_to_start_release_z(const rc_to_start_t *s, float th, float z, float *z_rel);
+/* The offset shape w(theta1): 1 up to th_full, 0 from th_end (> th_full), a smoothstep between (C1, so the
+ * shifted table's phi'' stays finite), with its first two derivatives in theta1. */
+void rc_offset_shape(float th, float th_full, float th_end, float *w, float *dw, float *ddw);
+/* After rc_to_start_begin: the pass runs along phi + the bend (none unless this is called). */
+void rc_to_start_bend(rc_to_start_t *s, const rc_bend_t *bd);
+/* After rc_to_start_begin: the pass also runs along phi + amp w(theta1) (amp != 0, a small test amplitude), the
+ * shape's ends moved to the pass's nearest nodes (sh_full, sh_end: what the steering then flies). */
+void rc_to_start_shape(rc_to_start_t *s, float amp, float th_full, float th_end);
+/* The release z along the table with the shape's offset on it (rc_to_start_shape's amp), for a swing on that
+ * table at th with z = theta1'^2 / 2; false where the shifted pass has not been. */
+bool rc_to_start_release_z_shaped(const rc_to_start_t *s, float th, float z, float *z_rel);
 
 /* ---- partial feedback linearisation on y = theta2 - phi(theta1) - off(t) ---- */
 typedef struct {

@@ -54,8 +54,13 @@ REFUSED_ENERGY_FRAC = 0.92
 STALL_S = 15.0              # wall seconds without a frame from the robot: the SIL or the bus is stuck
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 5
 # the robot's answers that mean a frame of the download was lost on the way (ISO-TP sequence broken, the
-# transfer timed out, a CRC spoiled), not that the plan is bad: the download is made again
-TRANSPORT_REASONS = ("ERR_SEQUENCE", "ERR_TIMEOUT", "ERR_CRC", "ERR_LENGTH")
+# transfer timed out, a CRC spoiled), or that a download made again cut short the check of the one before it
+# (ERR_BUSY: a plan queued for the next bar is checked at its catch, and a first leap that pumps 10 s for its
+# identification kept that past the 2 s this side waits at 5x real time), not that the plan is bad: the download is
+# made again
+TRANSPORT_REASONS = ("ERR_SEQUENCE", "ERR_TIMEOUT", "ERR_CRC", "ERR_LENGTH", "ERR_BUSY")
+DEFER_ROBOT_S = 20.0       # robot seconds from a download during a leap to its catch at most (a first pump that waits
+#                            ID_WAIT_MAX, 8 s, for its identification, a take-off and a flight: about 14 s)
 TRANSPORT_RETRY_S = 30.0  # wall seconds a plan's download (or arm) is made again after lost frames: the robot keeps
 #                          swinging on its bar meanwhile. At the realistic profile's 1 % loss each way a 1108 B
 #                          download (~170 frames) gets through 18 % of the time; the 10 tries allowed before failed
@@ -268,8 +273,12 @@ class Progress:
 class Follower:
     """Watches the robot's frames and drives the plan downloads and arms, leap after leap."""
 
-    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, catch_band=True):
+    def __init__(self, robot, blobs, dwell, progress, gaps=None, replan=False, plans=None, catch_band=True,
+                 realtime=DEFAULT_REALTIME):
         self.robot, self.blobs, self.dwell, self.progress = robot, list(blobs), dwell, progress
+        # how long a download waits for its answer: the robot checks a plan behind one queued for the next bar at
+        # that bar's catch, up to DEFER_ROBOT_S of robot time away
+        self.download_wait_s = max(2.0, DEFER_ROBOT_S / realtime)
         self.gaps, self.replan, self.catch_band = gaps, replan, catch_band
         self.plans = plans if plans is not None else [None] * len(self.blobs)   # the plans flown (the report's)
         self.t_armed = None          # robot time of the last arm
@@ -397,7 +406,7 @@ class Follower:
                 and self.phase != "FLIGHT":
             try:
                 t0 = time.perf_counter()
-                got = self.robot.send_plan(self.blobs[i], timeout=2.0)
+                got = self.robot.send_plan(self.blobs[i], timeout=self.download_wait_s)
                 self.download_ms.append((time.perf_counter() - t0) * 1e3)
                 if got[0] != self.ids[i]:
                     raise ProtocolError(f"robot acknowledged plan {got[0]:#x}, sent {self.ids[i]:#x}")
@@ -530,6 +539,7 @@ def fly(course, blobs, flown_bars, out, args, progress, plans=None):
         logger = _start_logger(spec, out / "can_log.asc")
         with protocol.Robot(bus) as robot:
             f = Follower(robot, blobs, args.dwell, progress, gaps=course.gaps(), replan=args.replan, plans=plans,
+                         realtime=args.realtime,
                          catch_band=getattr(args, "catch_band", True))
             last_frame = time.monotonic()
             while proc.poll() is None:
