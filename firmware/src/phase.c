@@ -60,8 +60,8 @@
                                  * was caught up to +2.7 %) */
 #define RICO_RELEASE_FAST 0.03f  /* ... nor this far above it */
 #define RICO_GAIN 1.0f       /* of the amplitude that takes the error out by the model's sensitivity */
-#define RICO_SENS_MIN 0.1f   /* relative z per rad: less, no steering; the regularisation near it (the shape moves
-                              * the default course's leap 2 by 0.02-0.3 of z per rad: at 0.5 it steered a tenth) */
+#define RICO_SENS_MIN 0.1f   /* relative z per rad: the sensitivity's regularisation (the shape moves the default
+                              * course's leap 2 by 0.02-0.3 of z per rad: at 0.5 it steered a tenth) */
 #define RICO_SHAPE_AMP 0.05f /* rad: the shape's amplitude in the pass that measures its effect */
 #define RICO_AMAX 0.25f      /* rad: the steering's largest offset */
 #define RICO_W 30.0f         /* rad/s: its second-order filter's bandwidth (critically damped) */
@@ -598,10 +598,9 @@ static bool rico_steer(rc_behaviour_t *b)
         b->rico_sens = sens;
     }
     if (to_go > RICO_END && known) {
-        /* the amplitude that takes the error out, none where the shape has little effect (its sensitivity goes
-         * through zero on the way), regularised near that */
-        const float cmd = fabsf(sens) < RICO_SENS_MIN ? 0.0f
-                        : -RICO_GAIN * err * sens / (sens * sens + RICO_SENS_MIN * RICO_SENS_MIN);
+        /* the amplitude that takes the error out, regularised where the shape has little effect (its
+         * sensitivity goes through zero on the way) */
+        const float cmd = -RICO_GAIN * err * sens / (sens * sens + RICO_SENS_MIN * RICO_SENS_MIN);
         b->rico_cmd = cmd > RICO_AMAX ? RICO_AMAX : (cmd < -RICO_AMAX ? -RICO_AMAX : cmd);
     }
     const float dt = b->period;
