@@ -46,9 +46,10 @@
 #define FRIC_EPS 0.05f       /* rad/s: width of the Coulomb compensation's tanh */
 /* The take-off entered on a forward swing after a catch (rico_*): the plan's table reached from the swing the catch
  * left, its release's error (z = theta10'^2 / 2 from the present state along the table, rc_to_start_release_z)
- * steered out by an offset on the table until RICO_END before theta10 */
-#define RICO_PASS_STEPS 4u   /* steps per tick of its pass (the swing does not wait; a step costs about 500
-                              * instructions, a take-off tick up to 6,750 without them) */
+ * steered out by a bend of the table until RICO_END before theta10 */
+#define RICO_PASS_STEPS 4u   /* steps per tick of its pass, each along the bent table and the shaped one (the swing
+                              * does not wait; with them a take-off tick takes up to 9,923 instructions, make
+                              * bench-firmware, 6,650 when the pass ran along one table) */
 #define RICO_BELOW 0.3f      /* rad: the pass reaches this far below the angle it starts at */
 #define RICO_ENTER_BEFORE 0.6f /* rad: entered at least this far before theta10 */
 #define RICO_FULL 0.75f      /* rad before theta10: the steering's shape is full up to here (a ramp over 0.25 rad
@@ -509,21 +510,32 @@ static float swing_torque(rc_behaviour_t *b, float e_target, float e_cap)
     return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0) + friction_comp(b);
 }
 
+/* A take-off on the way's reference at theta1: the plan's table (phi, phi', phi''), the bend from the catch's
+ * posture onto it (y, y', y''; rico_bend, which its pass runs along too) and the steering's shape (w, w', w''; its
+ * ends on the pass's nodes). */
+static void rico_table(const rc_behaviour_t *b, float tab[3], float bend[3], float shape[3])
+{
+    rc_table_eval(&b->to_tab, b->js.th1, &tab[0], &tab[1], &tab[2]);
+    rc_bend_eval(&b->rico_bend, b->js.th1, &bend[0], &bend[1], &bend[2]);
+    rc_offset_shape(b->js.th1, b->to_start.sh_full, b->to_start.sh_end, &shape[0], &shape[1], &shape[2]);
+}
+
 static float takeoff_torque(rc_behaviour_t *b)
 {
     rc_ref_t r = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
-    rc_table_eval(&b->to_tab, b->js.th1, &r.phi, &r.dphi, &r.ddphi);
-    r.off = blend_offset(b, &r.doff, &r.ddoff);
     if (b->rico) {
-        /* the table bent onto from the catch's posture, and the steering's amp w(theta1), amp moving in time */
-        float y, dy, ddy, w, dw, ddw;
-        rc_bend_eval(&b->rico_bend, b->js.th1, &y, &dy, &ddy);
-        rc_offset_shape(b->js.th1, b->to_start.sh_full, b->to_start.sh_end, &w, &dw, &ddw);   /* (the pass's) */
-        r.phi += y + b->rico_amp * w;
-        r.dphi += dy + b->rico_amp * dw;
-        r.ddphi += ddy + b->rico_amp * ddw;
-        r.doff += b->rico_damp * w;
-        r.ddoff += b->rico_ddamp * w + 2.0f * b->rico_damp * dw * b->js.dth1;
+        /* the table bent from the catch's posture, and the steering's amp w(theta1), amp moving in time */
+        float tab[3], y[3], w[3];
+        rico_table(b, tab, y, w);
+        r.phi = tab[0] + (y[0] + b->rico_amp * w[0]);
+        r.dphi = tab[1] + (y[1] + b->rico_amp * w[1]);
+        r.ddphi = tab[2] + (y[2] + b->rico_amp * w[2]);
+        r.off = blend_offset(b, &r.doff, &r.ddoff);
+        r.doff += b->rico_damp * w[0];
+        r.ddoff += b->rico_ddamp * w[0] + 2.0f * b->rico_damp * w[1] * b->js.dth1;
+    } else {
+        rc_table_eval(&b->to_tab, b->js.th1, &r.phi, &r.dphi, &r.ddphi);
+        r.off = blend_offset(b, &r.doff, &r.ddoff);
     }
     return rc_pfl_torque(&b->model[b->holding].hang, &b->js, &r, &b->gains, 0, 0) + friction_comp(b);
 }
@@ -550,17 +562,12 @@ static float rate_on(const rc_dyn_t *d, float p1, float phi, float dphi)
 static bool rico_error(const rc_behaviour_t *b, float *err, float *sens)
 {
     const rc_dyn_t *d = &b->model[b->holding].hang;
-    float d11, d12, d22, phi, dphi, ddphi, w, dw, ddw, z0, z1;
+    float d11, d12, d22, tab[3], y[3], w[3], z0, z1;
     rc_dyn_mass(d, b->js.th2, &d11, &d12, &d22);
     const float p1 = d11 * b->js.dth1 + d12 * b->js.dth2;
-    float y, dy, ddy;
-    rc_table_eval(&b->to_tab, b->js.th1, &phi, &dphi, &ddphi);
-    rc_bend_eval(&b->to_start.bend, b->js.th1, &y, &dy, &ddy);
-    phi += y;
-    dphi += dy;
-    rc_offset_shape(b->js.th1, b->to_start.sh_full, b->to_start.sh_end, &w, &dw, &ddw);
-    const float amp = b->to_start.sh_amp;
-    const float r0 = rate_on(d, p1, phi, dphi), r1 = rate_on(d, p1, phi + amp * w, dphi + amp * dw);
+    rico_table(b, tab, y, w);
+    const float phi = tab[0] + y[0], dphi = tab[1] + y[1], amp = b->to_start.sh_amp;
+    const float r0 = rate_on(d, p1, phi, dphi), r1 = rate_on(d, p1, phi + amp * w[0], dphi + amp * w[1]);
     if (!(r0 > 0.0f && r1 > 0.0f) || !rc_to_start_release_z(&b->to_start, b->js.th1, 0.5f * r0 * r0, &z0)
         || !rc_to_start_release_z_shaped(&b->to_start, b->js.th1, 0.5f * r1 * r1, &z1))
         return false;
@@ -581,7 +588,7 @@ static bool rico_may_enter(rc_behaviour_t *b)
     b->rico_open = false;   /* one try per catch */
     b->rico_checked = false;
     b->rico_amp = b->rico_damp = b->rico_ddamp = b->rico_cmd = 0.0f;
-    b->rico_err = b->rico_sens = 0.0f;
+    b->rico_err = 0.0f;
     return true;
 }
 
@@ -593,10 +600,8 @@ static bool rico_steer(rc_behaviour_t *b)
     float err = 0.0f, sens = 0.0f;
     const bool known = rico_error(b, &err, &sens);
     const float to_go = b->leap.theta10 - b->js.th1;
-    if (known) {
+    if (known)
         b->rico_err = err;
-        b->rico_sens = sens;
-    }
     if (to_go > RICO_END && known) {
         /* the amplitude that takes the error out, regularised where the shape has little effect (its
          * sensitivity goes through zero on the way) */

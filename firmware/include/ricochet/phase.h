@@ -81,10 +81,9 @@ typedef struct {
     bool rico_checked;        /* ... and its error was checked at the end of the steering */
     float rico_amp, rico_damp, rico_ddamp; /* rad, /s, /s^2: the steering's amplitude on its shape (second order
                                             * behind its command) */
-    float rico_cmd;           /* rad: that command (held where the shape has no effect) */
+    float rico_cmd;           /* rad: that command (held while the pass has no answer) */
     rc_bend_t rico_bend;      /* the table's bend from the posture the catch left onto it by RICO_END */
     float rico_err;           /* the release's z = theta10'^2 / 2 it heads for, relative to the plan's, less 1 */
-    float rico_sens;          /* ... and what amplitude 1 of the steering's shape would add to that (per rad) */
     float t;                  /* time of this tick (the port's clock) */
     float t_phase;            /* when the present phase began */
     float blend_y0, blend_dy0, blend_t0, blend_tb; /* C1 handover offset on the swing constraint */
